@@ -1,6 +1,6 @@
 """Speed and agreement of flapstab's ``uvlm`` backend against PteraSoftware 5.1.0 on one case.
 
-The case (issue 7): a hawkmoth-like wing pair, R = 48.5 mm, rectangular with chord 16.8 mm (the
+The case: a hawkmoth-like wing pair, R = 48.5 mm, rectangular with chord 16.8 mm (the
 mean chord), 25.4 Hz, sweep 105.7 deg peak to peak in a horizontal stroke plane, feathering
 +-45 deg about the half-chord line in quadrature with the sweep, 6 x 10 panels per wing (uniform
 chordwise, cosine spanwise in both codes), 40 steps per cycle, 3 cycles, free wake, flying forward
@@ -54,7 +54,7 @@ RHO = 1.225
 NU = 15.06e-6  # PteraSoftware's default viscosity
 PTERA_CORE = 0.03  # r_c0 = 3% of the chord (PteraSoftware, after Ramasamy & Leishman)
 PTERA_SQUIRE = 1e-4  # PteraSoftware's Squire parameter
-#: issue 7 acceptance: cycle-mean lift of the two codes within 10%, and 3x PteraSoftware's
+#: acceptance: cycle-mean lift of the two codes within 10%, and 3x PteraSoftware's
 #: two-thread time
 LIFT_AGREEMENT = 0.10
 SPEEDUP_GOAL = 3.0
@@ -66,7 +66,7 @@ def flyer():
     return flyer_from_dict({
         "format": "flapstab-model/1",
         "name": "hawkmoth-like benchmark pair",
-        "source": "issue 7 benchmark case",
+        "source": "flapstab uvlm benchmark case",
         "environment": {"air_density": RHO, "gravity": 9.81},
         "body": {"mass": 1.6e-3, "pitch_inertia": 2.8e-7},
         "wings": [{

@@ -26,7 +26,7 @@ NAMES = tuple(f"{r}_{c}" for r in ROWS for c in COLS)
 #: large enough that backend round-off and the 1e-12 induced-velocity convergence (relative error
 #: ~1e-12/h in the derivative) stay invisible.
 DEFAULT_STEP = 0.01
-STEP_STUDY_WARNING = 0.01  # issue 3: warn when halving the step changes a derivative by more than 1%
+STEP_STUDY_WARNING = 0.01  # warn when halving the step changes a derivative by more than 1%
 #: below this fraction of the largest derivative in its row, a derivative's step-study change is
 #: measured against that row scale instead of its own (near-zero) value
 STEP_STUDY_FLOOR = 1e-3

@@ -51,7 +51,7 @@ CASES_FORMAT = "flapstab-cases/1"
 CASES_FILE = "cases.json"
 RESULT_COLUMNS = ("t", "X", "Z", "M")
 PAIR_COLUMN = re.compile(r"^([XZM])_pair(\d+)$")
-#: issue 8: refuse a history whose last-wingbeat mean moved by more than 1% against the wingbeat
+#: refuse a history whose last-wingbeat mean moved by more than 1% against the wingbeat
 #: before (001, appendix B, Table 3 reports the same cycle-to-cycle comparison); forces are measured
 #: against the weight m g and the moment against m g c (the trim's scales), since X and M vanish at hover
 DEFAULT_TOLERANCE = 0.01

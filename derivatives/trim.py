@@ -22,8 +22,8 @@ from models.backends import HOVER, Backend, FlightState, get_backend
 from models.errors import TrimError
 from models.flyer import Flyer, parse_control
 
-FORCE_TOLERANCE = 1e-9  # issue 2: force residual below 1e-9 of the weight
-MOMENT_TOLERANCE = 1e-9  # issue 2: moment residual below 1e-9 m g c
+FORCE_TOLERANCE = 1e-9  # force residual below 1e-9 of the weight
+MOMENT_TOLERANCE = 1e-9  # moment residual below 1e-9 m g c
 CONTROL_STEP = 1e-4  # rad (or relative, for frequency): central-difference step for the effectiveness matrix
 BACKTRACK_HALVINGS = 4  # step halvings tried when a freshly differenced matrix still overshoots
 MAX_STEP = np.radians(15.0)  # largest Newton move per iteration [rad]; keeps trim on the physical branch

@@ -48,7 +48,7 @@ class Airfoil:
     def coefficients(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lift and drag coefficients at ``alpha`` [rad], element-wise (signed for a signed set)."""
         if self.name == "dickinson1999":
-            # Dickinson, Lehmann & Sane (1999) robofly fit, alpha in degrees (issue text; also 003's
+            # Dickinson, Lehmann & Sane (1999) robofly fit, alpha in degrees (as quoted by 003's
             # class of translational coefficient): C_L = 0.225 + 1.58 sin(2.13 a - 7.20 deg),
             # C_D = 1.92 - 1.55 cos(2.04 a - 9.82 deg).
             a = alpha / _DEG

@@ -19,7 +19,7 @@ from .planform import Planform
 
 MODEL_FORMAT = "flapstab-model/1"
 _DEG = math.pi / 180.0
-R2_TOLERANCE = 0.02  # issue 2: a given r2 that disagrees with the planform by more than 2% is an error
+R2_TOLERANCE = 0.02  # a given r2 that disagrees with the planform by more than 2% is an error
 _CHORD_MEAN_TOLERANCE = 0.02  # a tabulated chord/mean_chord must average to 1 within 2%
 
 

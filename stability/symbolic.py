@@ -32,7 +32,7 @@ from derivatives.estimator import NAMES
 
 from .system import system_matrix
 
-#: issue 6: the symbolic coefficients must agree with numpy.poly of the numeric matrix to 1e-10,
+#: the symbolic coefficients must agree with numpy.poly of the numeric matrix to 1e-10,
 #: absolute for coefficients below 1 in size and relative above (numpy.poly goes through the
 #: eigenvalues, so it carries ~1e-15 round-off on the O(1e-3..1) coefficients of a hover matrix)
 POLY_MATCH_TOLERANCE = 1e-10

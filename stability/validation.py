@@ -97,7 +97,7 @@ def _knockout(r: StabilityResult, **zero) -> np.ndarray:
 
 # -- 004: the hovering model dragonfly -------------------------------------------------------------
 
-SCALE_TOLERANCE = 0.02  # issue 2: the built-in morphology must reproduce 004's scales within 2%
+SCALE_TOLERANCE = 0.02  # the built-in morphology must reproduce 004's scales within 2%
 
 
 def _scale_case(attr, paper):
@@ -163,7 +163,7 @@ AZUMA_SPEED = 0.54  # m/s, 000 (v): "in a direction nearly normal to the stroke 
 #: QS blade element with momentum inflow against a free-flight observation; Azuma's own simple analysis
 #: met the weight only after fitting C_hf, so a 25% band is what a model of this class can promise
 AZUMA_FORCE_TOLERANCE = 0.25
-AZUMA_PHASE_TOLERANCE = 20.0  # deg, issue 4
+AZUMA_PHASE_TOLERANCE = 20.0  # deg
 AZUMA_CHF_SEARCH = 10.0  # upper end of the C_hf search
 
 
@@ -533,9 +533,9 @@ def _hawkmoth_trim(ctx):
 
 
 CASES: list[Case] = [
-    Case("dragonfly-m-plus", "004, section 2.1", "m+", "2% (issue 2)", _scale_case("m_plus", 10.98)),
-    Case("dragonfly-Iy-plus", "004, section 2.1", "Iy+", "2% (issue 2)", _scale_case("Iy_plus", 4.18)),
-    Case("dragonfly-g-plus", "004, section 2.1", "g+", "2% (issue 2)", _scale_case("g_plus", 0.1315)),
+    Case("dragonfly-m-plus", "004, section 2.1", "m+", "2%", _scale_case("m_plus", 10.98)),
+    Case("dragonfly-Iy-plus", "004, section 2.1", "Iy+", "2%", _scale_case("Iy_plus", 4.18)),
+    Case("dragonfly-g-plus", "004, section 2.1", "g+", "2%", _scale_case("g_plus", 0.1315)),
     Case("dragonfly-mode-set", "004, abstract", "natural modes at hover", "exact names", _mode_set),
     Case("dragonfly-Mu-knockout", "004, abstract", "modes with M_u = 0", "no unstable mode", _mu_knockout,
          known_limitation=("quasi-steady model of a 60-deg stroke plane: u and w both change the stroke-wise velocity, "
@@ -550,11 +550,11 @@ CASES: list[Case] = [
          known_limitation=_AZUMA_FORCE_LEVEL),
     Case("azuma1985-interference-coefficient", "000, text after eq. (19)", "C_hf satisfying 2 F_z = W", "0.15 absolute",
          _azuma_chf, fast=False, known_limitation=_AZUMA_FORCE_LEVEL),
-    Case("azuma1985-zero-moment-phase", "000, Fig. 17", "hindwing lead with zero mean M [deg]", "20 deg (issue 4)",
+    Case("azuma1985-zero-moment-phase", "000, Fig. 17", "hindwing lead with zero mean M [deg]", "20 deg",
          _azuma_zero_moment, fast=False, known_limitation=_QS_NO_WAKE),
     Case("azuma1985-phase-dependence", "000, Fig. 17 and text", "force and moment against phase", "see note",
          _azuma_phase_dependence, fast=False, known_limitation=_QS_NO_WAKE),
-    Case("azuma1985-zero-moment-phase-uvlm", "000, Fig. 17", "hindwing lead with zero mean M, uvlm [deg]", "20 deg (issue 4)",
+    Case("azuma1985-zero-moment-phase-uvlm", "000, Fig. 17", "hindwing lead with zero mean M, uvlm [deg]", "20 deg",
          lambda ctx: _azuma_zero_moment(ctx, "uvlm", 30.0), fast=False, known_limitation=_UVLM_AZUMA),
     Case("azuma1985-phase-dependence-uvlm", "000, Fig. 17 and text", "force and moment against phase, uvlm", "see note",
          lambda ctx: _azuma_phase_dependence(ctx, "uvlm", 30.0), fast=False, known_limitation=_UVLM_AZUMA),

@@ -18,7 +18,7 @@ from derivatives import ReferenceScales, StepStudyWarning
 from models import load_model
 from stability import analyze, analyze_modes, system_matrix
 
-# 004, section 2.1: "m+ = 10.98, Iy+ = 4.18, g+ = 0.1315"; issue 2 asks the built-in model to match
+# 004, section 2.1: "m+ = 10.98, Iy+ = 4.18, g+ = 0.1315"; the built-in model must match
 # within 2% (the model's morphology is chosen from the literature, see its file)
 SCALE_TOLERANCE = 0.02
 EXPECTED_MODES = ["stable fast subsidence", "stable slow subsidence", "unstable oscillatory"]

@@ -102,7 +102,7 @@ BOUND_CORE = 1e-3
 #: times ``|e_le . e_y|``: none while the root chords lie in the plane (one joined surface), the full
 #: core as the chords turn out of it and the two lattices cross at the hinge.
 INTERFERENCE_CORE = 1.0
-DEFAULT_TOLERANCE = 0.01  # issue 7: last cycle's mean loads against the one before, 1%
+DEFAULT_TOLERANCE = 0.01  # last cycle's mean loads against the one before, 1%
 
 
 #: a convergence warning is repeated only for a run whose change exceeds the last reported one by 25%

@@ -43,7 +43,7 @@ def test_linear_backend_coefficients_to_round_off(bee):
     be = LinearMock()
     d = estimate_derivatives(bee, be)
     assert be.calls == 1  # one batched call
-    assert be.evaluations <= 13  # issue 3: base + six perturbed + six for the step study
+    assert be.evaluations <= 13  # base + six perturbed + six for the step study
     got = d.matrix("dimensional")
     assert np.allclose(got, K, rtol=ROUND_OFF, atol=0)
     # nondimensional by conventions.md, computed here by hand

@@ -13,7 +13,7 @@ from models.backends import BaseBackend, CycleLoads
 from models.backends.quasi_steady import QuasiSteadyBackend
 
 ROUND_OFF = 1e-9  # relative; sums of a few thousand double-precision terms
-CONVERGENCE = 1e-3  # issue 2: doubling time steps and span elements changes loads by < 0.1%
+CONVERGENCE = 1e-3  # doubling time steps and span elements changes loads by < 0.1%
 
 
 def _steady_plate(write_model, bee_text, pitch_deg: float, beta_deg: float = 0.0):

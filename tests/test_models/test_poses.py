@@ -35,7 +35,7 @@ def test_every_converted_source_has_a_pose():
 
 @pytest.mark.parametrize("name", ["dragonfly", "sympetrum", "hawkmoth", "pantala", "pantala-escape"])
 def test_builtin_trims(name):
-    """Every built-in model trims with the quasi-steady backend to the issue's tolerances."""
+    """Every built-in model trims with the quasi-steady backend to the trim tolerances."""
     from derivatives import trim
     from derivatives.trim import FORCE_TOLERANCE, MOMENT_TOLERANCE
 
@@ -48,7 +48,7 @@ def test_builtin_trims(name):
 
 @pytest.mark.parametrize("name", ["dragonfly", "sympetrum", "hawkmoth", "pantala", "pantala-escape"])
 def test_builtin_resolution_converged(name):
-    """Doubling time steps and span elements changes the trimmed cycle-average loads by < 0.1% (issue 2)."""
+    """Doubling time steps and span elements changes the trimmed cycle-average loads by < 0.1%."""
     from derivatives import trim
     from models import HOVER
     from models.backends import QuasiSteadyBackend

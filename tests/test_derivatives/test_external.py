@@ -1,4 +1,4 @@
-"""External-solver cases and ingest (issue 8): cycle means against analytic integrals, the
+"""External-solver cases and ingest: cycle means against analytic integrals, the
 convergence check against a drifting history, derivatives of a synthetic solver with known
 coefficients, and the round trip through the quasi-steady backend's time histories."""
 
@@ -22,7 +22,7 @@ from models.errors import BackendError
 
 #: the quasi-steady loads of a batched evaluate() and of one-state histories() differ only through
 #: the induced-velocity iteration (converged to 1e-12 relative), so the averaged loads agree to ~1e-12
-#: of the weight and derivatives (differences over a 1% step) to ~1e-10; 1e-6 is issue 8's requirement
+#: of the weight and derivatives (differences over a 1% step) to ~1e-10; 1e-6 leaves room for the solver's own round-off
 ROUND_TRIP = 1e-6
 #: trapezoid rule of a uniformly sampled periodic signal with the endpoint appended equals the sample
 #: mean to round-off (the sum of ~100 terms of size 1: ~1e-14 relative)
@@ -256,7 +256,7 @@ def test_malformed_cases_json(filled, tmp_path, edit, words):
 
 def test_round_trip_reproduces_the_estimator(filled):
     """--fill-with quasi-steady, then ingest: the derivatives of estimate_derivatives on the same
-    trimmed flyer and backend settings (issue 8, to 1e-6 relative)."""
+    trimmed flyer and backend settings (to 1e-6 relative)."""
     d, doc, tr = filled
     ing = ingest(d)
     ref = estimate_derivatives(tr.flyer, QuasiSteadyBackend(n_time=N_FAST), step=doc["step"])

@@ -1,4 +1,4 @@
-"""Unsteady vortex-lattice backend (issue 7): kernels, kinematics, analytic and published limits,
+"""Unsteady vortex-lattice backend: kernels, kinematics, analytic and published limits,
 symmetry, momentum balance, the convergence check and the quasi-steady comparison.
 
 Every tolerance is a named constant with the reason for its size beside it.
@@ -43,7 +43,7 @@ IMPULSE_TRANSLATION = 0.01
 #: wing turning 130 deg in 6 steps), which the impulse, a state quantity, does not see: at 24 steps
 #: per cycle the two differ by up to half.
 MOMENTUM_HOVER = 0.5
-#: issue 7: UVLM and quasi-steady dominant derivatives agree in sign and within a factor ~3
+#: UVLM and quasi-steady dominant derivatives agree in sign and within a factor ~3
 FACTOR = 3.5
 #: hand case of a plate above the CG: the UVLM's q-derivatives against the quasi-steady ones; at the
 #: default mesh they agree to 5-10% (docs/uvlm.md), the coarse test lattice adds 15% (measured
@@ -486,7 +486,7 @@ def test_pitch_rate_damps_a_plate_above_the_cg():
 def test_four_wing_six_cycle_hover_memory():
     import tracemalloc
 
-    MEMORY_LIMIT = 500 * 2**20  # issue 7
+    MEMORY_LIMIT = 500 * 2**20  # the uvlm run must fit a small machine
     fl = load_model("dragonfly")
     tracemalloc.start()
     UVLMBackend(cycles=6, on_unconverged="ignore").run(fl)
@@ -545,7 +545,7 @@ def test_dragonfly_step_study_under_a_few_percent(dragonfly_derivatives):
     (004, eq. 3)."""
     from stability.system import system_matrix
 
-    STEP_STUDY_LIMIT = 0.03  # issue 7: "under a few percent"
+    STEP_STUDY_LIMIT = 0.03  # a derivative's step study must stay under a few percent
     MATTERS = 0.1
     *_, full, half, scales = dragonfly_derivatives
     change = np.abs(full - half) / np.abs(half)

@@ -1,5 +1,5 @@
 """Trim: Newton on the control-effectiveness matrix, against a mock with known trim, and on the
-quasi-steady backend to the issue's tolerances."""
+quasi-steady backend to the trim tolerances (1e-9 of the weight, 1e-9 m g c)."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 console message, requests nothing from the network, and its screenshot shows the plotted figures.
 
 Skipped only when Chromium is absent and not on CI (``CI`` set); on CI it must run (``.ci/run``
-installs Debian's ``chromium``). ``python tests/reports/test_browser.py`` writes the README's
+installs Debian's ``chromium``). ``python tests/test_reports/test_browser.py`` writes the README's
 screenshot ``docs/report-screenshot.png`` through the same code path.
 """
 
@@ -111,7 +111,7 @@ def test_the_checks_see_errors_requests_and_blank_pages(chromium, tmp_path):
     assert stats["ink"] < MIN_INK and max(stats["figure_pixels"]) <= MIN_FIGURE_PIXELS
 
 
-if __name__ == "__main__":  # python tests/reports/test_browser.py [output.png]
+if __name__ == "__main__":  # python tests/test_reports/test_browser.py [output.png]
     if CHROMIUM is None:
         sys.exit("chromium is not installed")
     dest = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "report-screenshot.png"

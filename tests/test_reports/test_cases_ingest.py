@@ -1,4 +1,4 @@
-"""``flapstab cases`` and ``flapstab ingest`` (issue 8): the round trip reproduces ``flapstab analyze``,
+"""``flapstab cases`` and ``flapstab ingest``: the round trip reproduces ``flapstab analyze``,
 a drifting history is refused, and every kind of bad input exits 2 naming the file (and line)."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 
 from reports.cli import main
 
-#: issue 8: the ingested derivatives reproduce analyze's to 1e-6 relative (measured ~1e-11: the two
+#: the ingested derivatives reproduce analyze's to 1e-6 relative (measured ~1e-11: the two
 #: paths differ only in the quasi-steady induced-velocity iteration, converged to 1e-12)
 ROUND_TRIP = 1e-6
 MODEL = "dragonfly"  # two wing pairs: exercises the per-pair columns; about 1 s per command
@@ -63,7 +63,7 @@ def test_cases_writes_the_runs(runs, capsys):
 
 
 def test_round_trip_reproduces_analyze(runs, tmp_path):
-    """Done-when of issue 8: cases --fill-with quasi-steady, then ingest, gives analyze's derivatives
+    """cases --fill-with quasi-steady, then ingest, gives analyze's derivatives
     (to 1e-6) and modes."""
     d, ana = runs
     out = tmp_path / "ingest.json"

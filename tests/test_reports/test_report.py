@@ -153,7 +153,7 @@ def test_html_holds_modes_derivatives_and_every_figure(dragonfly):
         assert float(row[1]) == pytest.approx(r.derivatives.nondimensional[k], rel=FORMAT_RTOL)
         assert float(row[2]) == pytest.approx(r.derivatives.dimensional[k], rel=FORMAT_RTOL)
     assert len(page.tables["table-system-matrix"]) == 5
-    # the done-when list of the issue: eigenvalue map, a mode shape per mode with its modal time history,
+    # what the report must show: eigenvalue map, a mode shape per mode with its modal time history,
     # initial-condition responses and the wingbeat forces, each an inline SVG
     figs = page.figures
     expected = ["fig-eigenvalue-map", "fig-initial-responses", "fig-wingbeat-loads", "fig-wingbeat-angles",

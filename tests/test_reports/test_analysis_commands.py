@@ -1,4 +1,4 @@
-"""Command line of issue 6: ``flapstab sensitivity``, ``sweep`` and ``control``."""
+"""The analysis commands on the command line: ``flapstab sensitivity``, ``sweep`` and ``control``."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def _json(capsys, argv):
 @pytest.fixture
 def hover_table(write_model):
     """A derivative table with the heave decoupled and only X_u, Z_w, M_u, M_q (004's reference values):
-    its knock-out answers are known (tests/stability/test_sensitivity.py)."""
+    its knock-out answers are known (tests/test_stability/test_sensitivity.py)."""
     return write_model(textwrap.dedent(f"""
         format = "flapstab-derivatives/1"
         name = "decoupled hover"
