@@ -8,6 +8,8 @@ loads a callable returning a backend instance, or a backend class).
 
 from __future__ import annotations
 
+import math
+import operator
 from dataclasses import dataclass
 from importlib import metadata
 from typing import Callable, Protocol, Sequence, runtime_checkable
@@ -132,17 +134,76 @@ class Backend(Protocol):
         """Time histories over one wingbeat per wing pair."""
 
 
+def check_count(option: str, value, minimum: int, maximum: int, *, limit: str = "", allow_large: bool = False) -> int:
+    """A backend's integer size option, checked: an integer in ``[minimum, maximum]``.
+
+    ``maximum`` bounds memory and time a typed number can ask for (a grid of 10^8 time steps is
+    gigabytes); ``allow_large=True`` lifts it deliberately. ``limit`` names the constant that sets it,
+    for the message. Raises ValueError naming the option and what is expected.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"{option} must be an integer; got {value!r}")
+    try:
+        n = operator.index(value)
+    except TypeError:
+        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+            n = int(value)
+        else:
+            raise ValueError(f"{option} must be an integer; got {value!r}") from None
+    if n < minimum:
+        raise ValueError(f"{option} must be >= {minimum}; got {n}")
+    if n > maximum and not allow_large:
+        where = f" ({limit})" if limit else ""
+        raise ValueError(f"{option}={n} exceeds the limit {maximum}{where}; memory and time grow with it: "
+                         "pass allow_large=True (--backend-option allow_large=true) to go beyond it deliberately")
+    return n
+
+
+def check_number(option: str, value, *, low: float, high: float, low_open: bool = True, high_open: bool = True) -> float:
+    """A backend's real option, checked: finite and in the interval ``(low, high)`` (ends open by default).
+
+    Raises ValueError naming the option and the interval expected.
+    """
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{option} must be a number; got {value!r}") from None
+    ok = math.isfinite(x) and (x > low if low_open else x >= low) and (x < high if high_open else x <= high)
+    if not ok:
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        raise ValueError(f"{option} must be a finite number in {interval}; got {value!r}")
+    return x
+
+
 class BaseBackend:
     """Base class with the written contract: counts state evaluations, rejects non-finite loads.
 
     Subclasses implement ``_evaluate(flyer, states) -> CycleLoads`` and optionally
     ``_histories(flyer, state)``.
+
+    Resolution check: a backend that discretises the wing or the cycle returns a copy of itself at
+    half its resolution from :meth:`coarser` (None when it cannot); the derivative estimator
+    differentiates with both and reports the relative change of each derivative, as it does for the
+    step. ``resolution_study_by_default`` says whether that check is cheap enough (a small fraction of
+    an analysis) to run without being asked.
     """
 
     name = "base"
+    #: run the resolution check unless the caller says otherwise (only for backends where it is cheap)
+    resolution_study_by_default = False
 
     def __init__(self):
         self.evaluations = 0
+
+    def coarser(self) -> "Backend | None":
+        """A fresh copy of this backend at half its resolution, or None if it has no resolution to halve.
+
+        Returns
+        -------
+        Backend or None
+            The coarser backend (its ``options()`` say what was halved).
+        """
+        return None
 
     def evaluate(self, flyer: Flyer, states: Sequence[FlightState]) -> CycleLoads:
         states = list(states)

@@ -26,7 +26,7 @@ from typing import Sequence
 import numpy as np
 
 from ..flyer import Flyer
-from .base import BaseBackend, CycleLoads, FlightState, HOVER, WingbeatHistory, register_backend
+from .base import BaseBackend, CycleLoads, FlightState, HOVER, WingbeatHistory, check_count, check_number, register_backend
 
 _MIRROR = np.array([1.0, -1.0, 1.0])
 _SIDES = np.array([1.0, -1.0])  # right, left
@@ -34,6 +34,20 @@ C_ROT = np.pi / 4.0  # 003, after eq. 7: pi (3/4 - x0) with the pitch axis at ha
 C_ADDED = np.pi / 4.0  # 003, after eq. 7: theoretical added-mass coefficient of a flat plate
 LIFT_RAMP_LOW = np.radians(2.0)  # [rad] see the lift-continuity note in _element_loads
 LIFT_RAMP_HIGH = np.radians(10.0)  # [rad]
+#: Default resolution: time steps per wingbeat and blade elements per wing (docs/physics.md, "Resolution":
+#: the measured convergence study these are chosen from)
+DEFAULT_N_TIME = 96
+DEFAULT_N_SPAN = 12
+#: Largest n_time, n_span and n_time * n_span accepted without ``allow_large=True``: the batched arrays
+#: hold (states x pairs x 2 sides x n_time x n_span) doubles, about 0.4 GB each at this product for a
+#: 13-state derivative batch of two pairs, and the converged study grids stay well inside
+MAX_N_TIME = 4096
+MAX_N_SPAN = 1024
+MAX_GRID_POINTS = 2**17
+MAX_INDUCED_ITERATIONS = 10_000
+#: a pair's mean thrust below this fraction of the weight is round-off of the sums over elements and
+#: time steps (forces of order the weight cancel in them); momentum theory gets none
+THRUST_ROUND_OFF = 1e-12
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -160,9 +174,10 @@ class QuasiSteadyBackend(BaseBackend):
     Parameters
     ----------
     n_time : int
-        Time steps per wingbeat (uniform; the cycle average is their mean).
+        Time steps per wingbeat (uniform; the cycle average is their mean), 8 to ``MAX_N_TIME``.
     n_span : int
-        Blade elements per wing (cosine-spaced midpoints).
+        Blade elements per wing (Gauss-Legendre points in ``t`` with ``r/R = (1 - cos t)/2``), 2 to
+        ``MAX_N_SPAN``; ``n_time * n_span`` at most ``MAX_GRID_POINTS``.
     translational, rotational, added_mass : bool
         Switch each force term on or off for studies.
     induced : bool
@@ -179,31 +194,74 @@ class QuasiSteadyBackend(BaseBackend):
         ``chi = atan(mu/lambda)`` the wake skew angle (Coleman, Feingold & Stempin 1945, NACA WR
         L-126; Johnson, Helicopter Theory, section 4.1.4): a wake swept downwind loads the upwind part
         of the stroke. Zero at hover; first order in the in-plane velocity, so it enters ``M_u``.
+    induced_tolerance : float
+        Relative convergence tolerance of the induced velocity, in [1e-15, 1).
+    induced_max_iterations : int
+        Secant iterations allowed per solve, 1 to ``MAX_INDUCED_ITERATIONS``.
+    allow_large : bool
+        Lift the size limits ``MAX_N_TIME``, ``MAX_N_SPAN``, ``MAX_GRID_POINTS`` and
+        ``MAX_INDUCED_ITERATIONS`` (deliberately large studies).
     """
 
     name = "quasi-steady"
 
-    def __init__(self, n_time: int = 96, n_span: int = 12, *, translational: bool = True,
+    def __init__(self, n_time: int = DEFAULT_N_TIME, n_span: int = DEFAULT_N_SPAN, *, translational: bool = True,
                  rotational: bool = True, added_mass: bool = True, induced: bool = True,
                  rotational_rate: str = "pitch", inflow: str = "skewed",
-                 induced_tolerance: float = 1e-12, induced_max_iterations: int = 50):
+                 induced_tolerance: float = 1e-12, induced_max_iterations: int = 50, allow_large: bool = False):
         super().__init__()
-        if n_time < 8 or n_span < 2:
-            raise ValueError("n_time must be >= 8 and n_span >= 2")
-        self.n_time, self.n_span = int(n_time), int(n_span)
-        self.translational, self.rotational, self.added_mass = translational, rotational, added_mass
-        self.induced = induced
+        limit = "models.backends.quasi_steady.MAX_N_TIME"
+        self.n_time = check_count("n_time", n_time, 8, MAX_N_TIME, limit=limit, allow_large=allow_large)
+        self.n_span = check_count("n_span", n_span, 2, MAX_N_SPAN, limit=limit.replace("N_TIME", "N_SPAN"),
+                                  allow_large=allow_large)
+        if self.n_time * self.n_span > MAX_GRID_POINTS and not allow_large:
+            raise ValueError(f"n_time x n_span = {self.n_time} x {self.n_span} = {self.n_time * self.n_span} exceeds the "
+                             f"limit {MAX_GRID_POINTS} (models.backends.quasi_steady.MAX_GRID_POINTS); memory grows with "
+                             "it: pass allow_large=True (--backend-option allow_large=true) to go beyond it deliberately")
+        self.allow_large = bool(allow_large)
+        for key, val in (("translational", translational), ("rotational", rotational),
+                         ("added_mass", added_mass), ("induced", induced)):
+            if not isinstance(val, (bool, np.bool_)):
+                raise ValueError(f"{key} must be true or false; got {val!r}")
+        self.translational, self.rotational, self.added_mass = bool(translational), bool(rotational), bool(added_mass)
+        self.induced = bool(induced)
         if rotational_rate not in ("pitch", "aoa"):
             raise ValueError(f"rotational_rate must be 'pitch' or 'aoa'; got {rotational_rate!r}")
         self.rotational_rate = rotational_rate
         if inflow not in ("uniform", "skewed"):
             raise ValueError(f"inflow must be 'uniform' or 'skewed'; got {inflow!r}")
         self.inflow = inflow
-        self.induced_tolerance = induced_tolerance
-        self.induced_max_iterations = induced_max_iterations
+        # a relative tolerance below double-precision round-off can never be met; one of 1 or more
+        # accepts any inflow
+        self.induced_tolerance = check_number("induced_tolerance", induced_tolerance, low=1e-15, high=1.0,
+                                              low_open=False)
+        self.induced_max_iterations = check_count("induced_max_iterations", induced_max_iterations, 1,
+                                                  MAX_INDUCED_ITERATIONS,
+                                                  limit="models.backends.quasi_steady.MAX_INDUCED_ITERATIONS",
+                                                  allow_large=allow_large)
         self._cache: tuple | None = None
         self._v_guess: np.ndarray | None = None
         self.induced_iterations = 0  # secant iterations, for benchmarks
+
+    #: the resolution check costs two batched calls at a quarter of the grid (about 6 % of an analysis,
+    #: docs/physics.md), so it runs in every analysis
+    resolution_study_by_default = True
+
+    def coarser(self) -> "QuasiSteadyBackend | None":
+        """The same backend with n_time and n_span halved (not below 8 and 2); None if both are at that floor.
+
+        The induced-velocity warm start is carried over, so the coarse solve starts near its solution.
+        """
+        nt, ns = max(8, self.n_time // 2), max(2, self.n_span // 2)
+        if (nt, ns) == (self.n_time, self.n_span):
+            return None
+        be = QuasiSteadyBackend(nt, ns, translational=self.translational, rotational=self.rotational,
+                                added_mass=self.added_mass, induced=self.induced,
+                                rotational_rate=self.rotational_rate, inflow=self.inflow,
+                                induced_tolerance=self.induced_tolerance,
+                                induced_max_iterations=self.induced_max_iterations, allow_large=self.allow_large)
+        be._v_guess = None if self._v_guess is None else self._v_guess.copy()
+        return be
 
     def options(self) -> dict:
         """Constructor options, for reports."""
@@ -392,7 +450,10 @@ class QuasiSteadyBackend(BaseBackend):
             F, Mo = self._element_loads(g, pr, local, grad)
             thrust = np.einsum("bpstk,pk->bp", F, g.normal) / g.n_time
             Veff = v_ax + (total - v)
-            new = -0.5 * Veff + np.sqrt(np.maximum(thrust, 0.0) / (2 * rho * g.disk_area) + 0.25 * Veff**2)
+            # a thrust of round-off size (a pair without translational force) is none: under the square
+            # root its noise would make an inflow of 1e-8 of the hover value that never settles
+            thrust = np.where(thrust > THRUST_ROUND_OFF * g.weight, thrust, 0.0)
+            new = -0.5 * Veff + np.sqrt(thrust / (2 * rho * g.disk_area) + 0.25 * Veff**2)
             return new - v, F, Mo
 
         guess = self._v_guess if self._v_guess is not None and self._v_guess.shape == (g.P,) else None
@@ -400,6 +461,10 @@ class QuasiSteadyBackend(BaseBackend):
             # cold start from the hover estimate of momentum theory with the weight shared by disk
             # area (only the starting point; the iteration converges to the same tolerance)
             guess = np.full(g.P, np.sqrt(g.weight / (2 * rho * g.disk_area.sum())))
+        # convergence is relative to the inflow, but never to less than the hover momentum inflow: a
+        # pair without thrust (translational=False, for one) has an inflow of round-off size, whose
+        # relative change never settles
+        v_floor = np.sqrt(g.weight / (2 * rho * g.disk_area.sum()))
         v_prev = np.broadcast_to(guess, v_ax.shape).copy()
         g_prev, F, Mo = mapped(v_prev)
         # the momentum map's slope is close to -1 at hover (more inflow, less thrust), so half the
@@ -407,7 +472,7 @@ class QuasiSteadyBackend(BaseBackend):
         v = v_prev + 0.5 * g_prev
         for it in range(self.induced_max_iterations):
             gv, F, Mo = mapped(v)
-            if np.all(np.abs(gv) <= self.induced_tolerance * np.maximum(np.abs(v), 1e-30)):
+            if np.all(np.abs(gv) <= self.induced_tolerance * np.maximum(np.abs(v), v_floor)):
                 break
             dg = gv - g_prev
             safe = np.abs(dg) > 1e-300
