@@ -68,7 +68,7 @@ import numpy as np
 from ..errors import BackendError
 from ..flyer import Flyer
 from ._uvlm_kernels import HAVE_NUMBA, VortexGrid, segment_influence
-from .base import BaseBackend, CycleLoads, FlightState, HOVER, WingbeatHistory
+from .base import BaseBackend, CycleLoads, FlightState, HOVER, WingbeatHistory, check_count, check_number
 
 _MIRROR = np.array([1.0, -1.0, 1.0])
 _PSEUDO_MIRROR = -_MIRROR  # a pseudovector (moment, angular velocity) under the x-z reflection
@@ -103,6 +103,12 @@ BOUND_CORE = 1e-3
 #: core as the chords turn out of it and the two lattices cross at the hinge.
 INTERFERENCE_CORE = 1.0
 DEFAULT_TOLERANCE = 0.01  # last cycle's mean loads against the one before, 1%
+#: Largest lattice and run sizes accepted without ``allow_large=True``: the cost grows as the square of
+#: the wake size (panels x steps x cycles); at these limits one run already takes hours
+MAX_N_CHORD = 64
+MAX_N_SPAN = 128
+MAX_STEPS_PER_CYCLE = 1024
+MAX_CYCLES = 200
 
 
 #: a convergence warning is repeated only for a run whose change exceeds the last reported one by 25%
@@ -450,9 +456,17 @@ class UVLMBackend(BaseBackend):
         wake keeps its place relative to the body; AVL, Tornado). ``"inertial"``: wake nodes also move
         with ``-Omega x x`` and the freestream turns into body axes with ``q t`` (the wake stays in
         the inertial frame; a constant ``q`` has no periodic state).
+    cache_size : int
+        Runs kept in memory (a repeated state is not simulated again).
+    allow_large : bool
+        Lift the size limits ``MAX_N_CHORD``, ``MAX_N_SPAN``, ``MAX_STEPS_PER_CYCLE`` and ``MAX_CYCLES``
+        (deliberately large studies).
     """
 
     name = "uvlm"
+    #: a resolution check runs the derivative states again on a coarser lattice: minutes, so only on
+    #: request (``resolution_study=True``)
+    resolution_study_by_default = False
 
     def __init__(self, n_chord: int = 4, n_span: int = 8, steps_per_cycle: int = 32, cycles: int = 6, *,
                  wake: str = "free", free_wake_cycles: float = 1.0, wake_cycles: float | None = None,
@@ -464,22 +478,26 @@ class UVLMBackend(BaseBackend):
                  suction_efficiency: float = SUCTION_EFFICIENCY, loads: str = "bernoulli", tolerance: float = DEFAULT_TOLERANCE,
                  on_unconverged: str = "warn", average_cycles: int = 1, symmetry: str = "auto",
                  threads: int | None = None, kernel: str = "auto", rotation_wake: str = "body",
-                 cache_size: int = 64):
+                 cache_size: int = 64, allow_large: bool = False):
         super().__init__()
-        if n_chord < 1 or n_span < 2:
-            raise ValueError("n_chord must be >= 1 and n_span >= 2")
-        if steps_per_cycle < 8:
-            raise ValueError("steps_per_cycle must be >= 8")
-        if average_cycles < 1 or cycles < average_cycles + 1:
+        lim = "models.backends.uvlm.MAX_"
+        n_chord = check_count("n_chord", n_chord, 1, MAX_N_CHORD, limit=lim + "N_CHORD", allow_large=allow_large)
+        n_span = check_count("n_span", n_span, 2, MAX_N_SPAN, limit=lim + "N_SPAN", allow_large=allow_large)
+        steps_per_cycle = check_count("steps_per_cycle", steps_per_cycle, 8, MAX_STEPS_PER_CYCLE,
+                                      limit=lim + "STEPS_PER_CYCLE", allow_large=allow_large)
+        cycles = check_count("cycles", cycles, 2, MAX_CYCLES, limit=lim + "CYCLES", allow_large=allow_large)
+        average_cycles = check_count("average_cycles", average_cycles, 1, MAX_CYCLES, limit=lim + "CYCLES",
+                                     allow_large=allow_large)
+        if cycles < average_cycles + 1:
             raise ValueError("cycles must exceed average_cycles (the convergence check needs the cycle before)")
+        self.allow_large = bool(allow_large)
         if wake not in ("free", "frozen"):
             raise ValueError(f"wake must be 'free' or 'frozen'; got {wake!r}")
         if on_unconverged not in ("warn", "raise", "ignore"):
             raise ValueError(f"on_unconverged must be 'warn', 'raise' or 'ignore'; got {on_unconverged!r}")
         if symmetry not in ("auto", "full"):
             raise ValueError(f"symmetry must be 'auto' or 'full'; got {symmetry!r}")
-        if not tolerance > 0:
-            raise ValueError("tolerance must be positive")
+        tolerance = check_number("tolerance", tolerance, low=0.0, high=math.inf)
         self.n_chord, self.n_span = int(n_chord), int(n_span)
         self.steps_per_cycle, self.cycles = int(steps_per_cycle), int(cycles)
         self.wake, self.free_wake_cycles, self.wake_cycles = wake, float(free_wake_cycles), wake_cycles
@@ -514,6 +532,20 @@ class UVLMBackend(BaseBackend):
         self._cache_size = int(cache_size)
         self.runs: list[RunDiagnostics] = []  # every run since construction, for reports
         self._warned = 0.0  # worst unconverged change already reported by a warning
+
+    def coarser(self) -> "UVLMBackend | None":
+        """The same backend with n_chord, n_span and steps_per_cycle halved (not below 1, 2 and 8).
+
+        Returns None when all three are at that floor. The wake ages are in wingbeats, so the wake
+        model stays the same.
+        """
+        opts = {k: v for k, v in self.options().items() if k != "diagnostics"}
+        half = {"n_chord": max(1, self.n_chord // 2), "n_span": max(2, self.n_span // 2),
+                "steps_per_cycle": max(8, self.steps_per_cycle // 2)}
+        if all(half[k] == opts[k] for k in half):
+            return None
+        opts.update(half)
+        return UVLMBackend(**opts, cache_size=self._cache_size, allow_large=self.allow_large)
 
     def options(self) -> dict:
         """Constructor options, plus a summary of the runs so far (for the JSON document)."""
