@@ -3,6 +3,10 @@
 Steps are taken in the nondimensional variables ``u+ = u/U``, ``w+ = w/U``, ``q+ = q t_w`` (004,
 eq. 2), so they never vanish at hover (unlike speed-scaled steps). All perturbed states, including
 the half-step ones of the step study, go to the backend in one batched call: 1 base + 6 + 6 = 13.
+
+Two checks come with the derivatives: the step study (the relative change of each derivative when the
+step is halved) and the resolution study (the relative change when the backend's resolution is
+halved: the six full-step states once more through ``backend.coarser()``, at the same trimmed flyer).
 """
 
 from __future__ import annotations
@@ -30,10 +34,18 @@ STEP_STUDY_WARNING = 0.01  # warn when halving the step changes a derivative by 
 #: below this fraction of the largest derivative in its row, a derivative's step-study change is
 #: measured against that row scale instead of its own (near-zero) value
 STEP_STUDY_FLOOR = 1e-3
+#: warn when halving the backend resolution changes a derivative by more than 1% (the change is measured
+#: as the step study's, with the same row floor)
+RESOLUTION_STUDY_WARNING = 0.01
+RESOLUTION_STUDY_HOW = "resolution_study=True (command line: --resolution-study)"
 
 
 class StepStudyWarning(UserWarning):
     """A derivative changed by more than 1% when the step was halved."""
+
+
+class ResolutionStudyWarning(UserWarning):
+    """A derivative changed by more than 1% when the backend resolution was halved."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +65,17 @@ class Derivatives:
         Nondimensional step used.
     controls : dict
         Nondimensional control derivatives ``{control: {"X": .., "Z": .., "M": ..}}`` per rad.
+    evaluations : int
+        Backend state evaluations (without the resolution study's).
+    wall_s : float
+        Wall time [s] (without the resolution study).
+    resolution_study : dict or None
+        Relative change of each derivative when the backend resolution is halved (None when not run).
+    resolution : dict
+        How the resolution study went: ``status`` (``"computed"``, ``"not run"`` or ``"not available"``),
+        ``note`` (what was halved, or why it was not run and how to run it), ``coarser_options`` (the
+        coarse backend's options), ``backend_evaluations`` and ``wall_s`` [s]; empty when the
+        derivatives did not come from a backend.
     """
 
     nondimensional: dict
@@ -62,6 +85,8 @@ class Derivatives:
     controls: dict = field(default_factory=dict)
     evaluations: int = 0
     wall_s: float = 0.0
+    resolution_study: dict | None = None
+    resolution: dict = field(default_factory=dict)
 
     def matrix(self, kind: str = "nondimensional") -> np.ndarray:
         """3x3 array, rows X, Z, M and columns u, w, q."""
@@ -113,7 +138,8 @@ def derivatives_from_loads(loads: np.ndarray, scales: ReferenceScales, step: flo
 
 def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", *, step: float = DEFAULT_STEP,
                          scales: ReferenceScales | None = None, base: FlightState = HOVER,
-                         control_effectiveness: np.ndarray | None = None, controls=()) -> Derivatives:
+                         control_effectiveness: np.ndarray | None = None, controls=(),
+                         resolution_study: bool | None = None) -> Derivatives:
     """Derivatives of the trimmed ``flyer`` by central differences in u+, w+, q+ (one batched call).
 
     Parameters
@@ -125,11 +151,17 @@ def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", 
         Nondimensional step in u+, w+ and q+.
     control_effectiveness : ndarray, shape (3, k), optional
         d(X, Z, M)/d(control) from the trim [SI per rad]; made nondimensional into ``controls``.
+    resolution_study : bool, optional
+        Differentiate once more with ``backend.coarser()`` (half the resolution) and report the relative
+        change of each derivative. Default: the backend's ``resolution_study_by_default`` (True for
+        the quasi-steady backend, where it costs a few percent of an analysis; False for uvlm).
 
     Warns
     -----
     StepStudyWarning
         When a derivative changes by more than 1% as the step is halved.
+    ResolutionStudyWarning
+        When a derivative changes by more than 1% as the backend resolution is halved.
     """
     if not (0 < step < 1):
         raise ValueError(f"step must lie in (0, 1) (nondimensional); got {step!r}")
@@ -153,6 +185,9 @@ def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", 
             + f" (threshold {STEP_STUDY_WARNING:.0%}); the derivatives may not be converged",
             StepStudyWarning, stacklevel=2,
         )
+    wall = time.perf_counter() - t0
+    evaluations = getattr(backend, "evaluations", 0) - n0
+    res_change, resolution = _resolution_study(flyer, backend, scales, step, base, D, resolution_study)
     ctrl = {}
     if control_effectiveness is not None:
         for j, c in enumerate(controls):
@@ -161,5 +196,54 @@ def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", 
                 "Z": float(control_effectiveness[1, j] / scales.force),
                 "M": float(control_effectiveness[2, j] / scales.moment),
             }
-    return Derivatives(nd, dim, study, step, ctrl, getattr(backend, "evaluations", 0) - n0,
-                       time.perf_counter() - t0)
+    return Derivatives(nd, dim, study, step, ctrl, evaluations, wall, res_change, resolution)
+
+
+def _resolution_study(flyer, backend, scales, step, base, D, run):
+    """Relative change of each derivative with ``backend.coarser()``, and the ``resolution`` record.
+
+    The six full-step states are evaluated by the coarse copy at the same (finely trimmed) flyer, so the
+    change is that of the derivative estimate itself; the trim's own shift with resolution is second
+    order in the loads' errors and not included.
+    """
+    name = getattr(backend, "name", type(backend).__name__)
+    if run is None:
+        run = bool(getattr(backend, "resolution_study_by_default", False))
+    if not run:
+        return None, {"status": "not run",
+                      "note": f"not run by default for the {name} backend (it would repeat the derivative runs "
+                              f"on a coarser grid); run it with {RESOLUTION_STUDY_HOW}"}
+    coarser = getattr(backend, "coarser", None)
+    coarse = coarser() if callable(coarser) else None
+    if coarse is None:
+        return None, {"status": "not available",
+                      "note": f"the {name} backend offers no coarser copy of itself (Backend.coarser)"}
+    t0 = time.perf_counter()
+    n0 = getattr(coarse, "evaluations", 0)
+    states = perturbation_states(scales, step, base)[1:7]
+    loads = coarse.evaluate(flyer, states).longitudinal()
+    Dc = np.empty((3, 3))
+    for j, col in enumerate(COLS):
+        dim = step * (scales.U_ref if col != "q" else 1.0 / scales.t_ref)
+        Dc[:, j] = (loads[2 * j] - loads[2 * j + 1]) / (2 * dim)
+    change = _relative_change(D, Dc)
+    study = {f"{r}_{c}": float(change[i, j]) for i, r in enumerate(ROWS) for j, c in enumerate(COLS)}
+    fine_opts = backend.options() if hasattr(backend, "options") else {}
+    coarse_opts = coarse.options() if hasattr(coarse, "options") else {}
+    halved = [f"{k} {fine_opts[k]} -> {v}" for k, v in coarse_opts.items()
+              if k in fine_opts and fine_opts[k] != v and k != "diagnostics"]
+    record = {"status": "computed",
+              "note": "relative change of each derivative when the backend resolution is halved ("
+                      + (", ".join(halved) or "coarser copy") + "), at the same trimmed flyer",
+              "coarser_options": {k: v for k, v in coarse_opts.items() if k != "diagnostics"},
+              "backend_evaluations": getattr(coarse, "evaluations", 0) - n0,
+              "wall_s": time.perf_counter() - t0}
+    bad = [k for k, v in study.items() if v > RESOLUTION_STUDY_WARNING]
+    if bad:
+        warnings.warn(
+            "halving the backend resolution changed " + ", ".join(f"{k} by {study[k]:.2%}" for k in bad)
+            + f" (threshold {RESOLUTION_STUDY_WARNING:.0%}); the derivatives may not be converged in the "
+            f"backend's resolution ({', '.join(halved)}): raise it",
+            ResolutionStudyWarning, stacklevel=3,
+        )
+    return study, record

@@ -137,6 +137,8 @@ def analysis_document(r: StabilityResult) -> dict:
             "dimensional": None if der.dimensional is None else dict(der.dimensional),
             "step_study": None if der.step_study is None else dict(der.step_study),
             "step": der.step,
+            "resolution_study": None if der.resolution_study is None else dict(der.resolution_study),
+            "resolution": dict(der.resolution) or None,
             "controls": der.controls,
         },
         "system_matrix": np.asarray(r.A).tolist(),

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from derivatives.estimator import COLS, ROWS, STEP_STUDY_WARNING
+from derivatives.estimator import COLS, RESOLUTION_STUDY_WARNING, ROWS, STEP_STUDY_WARNING
 from derivatives.trim import TrimResult
 from stability.analysis import StabilityResult
 
@@ -77,17 +77,22 @@ def analysis_text(r: StabilityResult) -> str:
                      f"M {tr.residual['M']:.2e} N m (weight {W:.4g} N)")
     d = r.derivatives
     lines += ["", f"Stability derivatives (central differences, nondimensional step {_fmt(d.step)}; "
-              "step study: relative change when the step is halved)"]
-    lines.append(f"  {'':6s} {'nondim':>11s} {'dimensional':>14s} {'unit':<7s} {'step study':>10s}")
+              "step study: relative change when the step is halved; resolution: the same when the "
+              "backend resolution is halved)"]
+    lines.append(f"  {'':6s} {'nondim':>11s} {'dimensional':>14s} {'unit':<7s} {'step study':>10s} {'resolution':>10s}")
     for rname in ROWS:
         for cname in COLS:
             k = f"{rname}_{cname}"
             dim = None if d.dimensional is None else d.dimensional[k]
             unit = (_DIM_UNITS_M if rname == "M" else _DIM_UNITS)[cname] if dim is not None else ""
             ss = None if d.step_study is None else d.step_study[k]
+            rs = None if d.resolution_study is None else d.resolution_study[k]
             flag = "  (> 1%)" if ss is not None and ss > STEP_STUDY_WARNING else ""
+            flag += "  (resolution > 1%)" if rs is not None and rs > RESOLUTION_STUDY_WARNING else ""
             lines.append(f"  {k:<6s} {d.nondimensional[k]:11.5g} {_fmt(dim, '{:14.5g}'):>14s} {unit:<7s} "
-                         f"{_fmt(ss, '{:10.2e}'):>10s}{flag}")
+                         f"{_fmt(ss, '{:10.2e}'):>10s} {_fmt(rs, '{:10.2e}'):>10s}{flag}")
+    if d.resolution:
+        lines.append(f"  resolution study: {d.resolution['status']}: {d.resolution['note']}")
     if d.controls:
         lines += ["", "Control derivatives (nondimensional, per rad)"]
         for c, v in d.controls.items():

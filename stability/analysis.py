@@ -72,7 +72,8 @@ def analyze_table(table: DerivativeTable) -> StabilityResult:
 
 
 def analyze(model: str | Path | Flyer | DerivativeTable, backend: Backend | str = "quasi-steady", *,
-            step: float = DEFAULT_STEP, controls=None, backend_options: dict | None = None) -> StabilityResult:
+            step: float = DEFAULT_STEP, controls=None, backend_options: dict | None = None,
+            resolution_study: bool | None = None) -> StabilityResult:
     """Trim, estimate the derivatives, build the system matrix and classify the modes.
 
     Parameters
@@ -85,6 +86,9 @@ def analyze(model: str | Path | Flyer | DerivativeTable, backend: Backend | str 
         Nondimensional perturbation step of the derivative estimator.
     controls : sequence of str, optional
         Trim controls (default: the model's).
+    resolution_study : bool, optional
+        Repeat the derivatives at half the backend resolution (:func:`derivatives.estimate_derivatives`);
+        default: the backend's choice (on for quasi-steady, off for uvlm).
     """
     if isinstance(model, DerivativeTable):
         return analyze_table(model)
@@ -97,7 +101,8 @@ def analyze(model: str | Path | Flyer | DerivativeTable, backend: Backend | str 
     tr = trim(flyer, be, controls)
     scales = ReferenceScales.from_flyer(tr.flyer)
     der = estimate_derivatives(tr.flyer, be, step=step, scales=scales,
-                               control_effectiveness=tr.effectiveness, controls=tr.controls)
+                               control_effectiveness=tr.effectiveness, controls=tr.controls,
+                               resolution_study=resolution_study)
     t0 = time.perf_counter()
     A = system_matrix(der.nondimensional, scales.m_plus, scales.Iy_plus, scales.g_plus)
     A_dim = dimensional_system_matrix(der.dimensional, scales.mass, scales.pitch_inertia, scales.gravity)
@@ -108,8 +113,10 @@ def analyze(model: str | Path | Flyer | DerivativeTable, backend: Backend | str 
         "derivatives": {"wall_s": der.wall_s, "backend_evaluations": der.evaluations},
         "modes": {"wall_s": t_modes, "backend_evaluations": 0},
     }
+    if der.resolution.get("status") == "computed":  # on a separate (coarser) backend copy
+        cost["resolution_study"] = {k: der.resolution[k] for k in ("wall_s", "backend_evaluations")}
     cost["total"] = {"wall_s": sum(c["wall_s"] for c in cost.values()),
-                     "backend_evaluations": tr.evaluations + der.evaluations}
+                     "backend_evaluations": sum(c["backend_evaluations"] for c in cost.values())}
     opts = be.options() if hasattr(be, "options") else {}
     return StabilityResult(flyer.name, flyer.source, be.name, tr.flyer, scales, tr, der, A, A_dim, modal, cost, opts)
 
