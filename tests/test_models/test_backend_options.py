@@ -1,0 +1,91 @@
+"""Backend constructors refuse options they cannot honour, with a message naming the option and what is
+expected; sizes a user can type are bounded unless ``allow_large=True`` says so deliberately."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from models.backends import get_backend
+from models.backends import quasi_steady as qs
+from models.backends import uvlm
+from models.backends.quasi_steady import QuasiSteadyBackend
+from models.backends.uvlm import UVLMBackend
+from models.errors import TrimError
+
+
+@pytest.mark.parametrize("value", [math.nan, -1.0, 0.0, math.inf, 1e-20, 1.0])
+def test_induced_tolerance_refused(value):
+    with pytest.raises(ValueError, match=r"induced_tolerance must be a finite number in \[1e-15, 1\)"):
+        QuasiSteadyBackend(induced_tolerance=value)
+
+
+@pytest.mark.parametrize("value", [0, -3, 2.5, True])
+def test_induced_max_iterations_refused(value):
+    with pytest.raises(ValueError, match="induced_max_iterations must be"):
+        QuasiSteadyBackend(induced_max_iterations=value)
+
+
+@pytest.mark.parametrize("option, value, words", [
+    ("n_time", 100_000_000, "n_time=100000000 exceeds the limit 4096"),
+    ("n_span", 5000, "n_span=5000 exceeds the limit 1024"),
+    ("n_time", 4, "n_time must be >= 8"),
+    ("n_span", 1, "n_span must be >= 2"),
+    ("n_time", 96.5, "n_time must be an integer"),
+    ("induced_max_iterations", 10**6, "exceeds the limit 10000"),
+])
+def test_quasi_steady_sizes_bounded(option, value, words):
+    with pytest.raises(ValueError, match=words) as exc:
+        QuasiSteadyBackend(**{option: value})
+    if "exceeds" in words:
+        assert "allow_large=True" in str(exc.value)  # says how to raise the limit deliberately
+
+
+def test_grid_product_bounded_and_allow_large_lifts_the_limits():
+    n = int(math.isqrt(qs.MAX_GRID_POINTS)) * 2  # each size within its own limit, the product 4x too large
+    assert n <= qs.MAX_N_SPAN and n <= qs.MAX_N_TIME
+    with pytest.raises(ValueError, match="MAX_GRID_POINTS"):
+        QuasiSteadyBackend(n_time=n, n_span=n)
+    be = QuasiSteadyBackend(n_time=qs.MAX_N_TIME + 8, n_span=n, allow_large=True)  # no arrays until evaluated
+    assert be.n_time == qs.MAX_N_TIME + 8
+
+
+@pytest.mark.parametrize("option, value, words", [
+    ("n_chord", 1000, "n_chord=1000 exceeds the limit 64"),
+    ("n_span", 10_000, "n_span=10000 exceeds the limit 128"),
+    ("steps_per_cycle", 10**6, "steps_per_cycle=1000000 exceeds the limit 1024"),
+    ("cycles", 10**7, "cycles=10000000 exceeds the limit 200"),
+    ("n_chord", 0, "n_chord must be >= 1"),
+    ("tolerance", math.nan, "tolerance must be a finite number"),
+    ("tolerance", 0.0, "tolerance must be a finite number"),
+])
+def test_uvlm_sizes_bounded(option, value, words):
+    with pytest.raises(ValueError, match=words):
+        UVLMBackend(**{option: value})
+
+
+def test_uvlm_allow_large():
+    be = UVLMBackend(cycles=uvlm.MAX_CYCLES + 1, allow_large=True)
+    assert be.cycles == uvlm.MAX_CYCLES + 1
+
+
+def test_get_backend_passes_the_checks_on():
+    with pytest.raises(ValueError, match="induced_tolerance"):
+        get_backend("quasi-steady", induced_tolerance=-1.0)
+
+
+def test_no_translational_force_is_a_trim_failure(dragonfly_flyer):
+    """Without translational force nothing carries the weight: the trim must fail and say so; the
+    induced velocity of pairs without thrust (zero up to round-off) must not be what fails."""
+    from derivatives import trim
+
+    with pytest.raises(TrimError, match="trim of"):
+        trim(dragonfly_flyer, QuasiSteadyBackend(translational=False))
+
+
+@pytest.fixture
+def dragonfly_flyer():
+    from models import load_model
+
+    return load_model("dragonfly")
