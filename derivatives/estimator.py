@@ -5,8 +5,9 @@ eq. 2), so they never vanish at hover (unlike speed-scaled steps). All perturbed
 the half-step ones of the step study, go to the backend in one batched call: 1 base + 6 + 6 = 13.
 
 Two checks come with the derivatives: the step study (the relative change of each derivative when the
-step is halved) and the resolution study (the relative change when the backend's resolution is
-halved: the six full-step states once more through ``backend.coarser()``, at the same trimmed flyer).
+step is halved) and the resolution study (from the change when the backend's resolution is halved: the
+six full-step states once more through ``backend.coarser()``, at the same trimmed flyer; divided by
+``2^p - 1`` for a backend of known order ``p``, Richardson's estimate of the fine result's error).
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ STEP_STUDY_WARNING = 0.01  # warn when halving the step changes a derivative by 
 #: below this fraction of the largest derivative in its row, a derivative's step-study change is
 #: measured against that row scale instead of its own (near-zero) value
 STEP_STUDY_FLOOR = 1e-3
-#: warn when halving the backend resolution changes a derivative by more than 1% (the change is measured
-#: as the step study's, with the same row floor)
+#: warn when the resolution check estimates a derivative's error above 1% (the change on halving the
+#: resolution is measured as the step study's, with the same row floor)
 RESOLUTION_STUDY_WARNING = 0.01
 RESOLUTION_STUDY_HOW = "resolution_study=True (command line: --resolution-study)"
 
@@ -45,7 +46,7 @@ class StepStudyWarning(UserWarning):
 
 
 class ResolutionStudyWarning(UserWarning):
-    """A derivative changed by more than 1% when the backend resolution was halved."""
+    """The resolution study estimates a derivative's error from the backend's resolution above 1%."""
 
 
 @dataclass(frozen=True)
@@ -70,12 +71,15 @@ class Derivatives:
     wall_s : float
         Wall time [s] (without the resolution study).
     resolution_study : dict or None
-        Relative change of each derivative when the backend resolution is halved (None when not run).
+        Estimated relative error of each derivative from the backend's resolution (None when not run):
+        the change when the resolution is halved, divided by ``2^p - 1`` for a backend of known order
+        of convergence ``p`` (``resolution_order``), else the change itself.
     resolution : dict
         How the resolution study went: ``status`` (``"computed"``, ``"not run"`` or ``"not available"``),
-        ``note`` (what was halved, or why it was not run and how to run it), ``coarser_options`` (the
-        coarse backend's options), ``backend_evaluations`` and ``wall_s`` [s]; empty when the
-        derivatives did not come from a backend.
+        ``note`` (what was halved, or why it was not run and how to run it), ``order`` (``p`` or None),
+        ``change_on_halving`` (the raw relative changes), ``coarser_options`` (the coarse backend's
+        options), ``backend_evaluations`` and ``wall_s`` [s]; empty when the derivatives did not come
+        from a backend.
     """
 
     nondimensional: dict
@@ -152,8 +156,8 @@ def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", 
     control_effectiveness : ndarray, shape (3, k), optional
         d(X, Z, M)/d(control) from the trim [SI per rad]; made nondimensional into ``controls``.
     resolution_study : bool, optional
-        Differentiate once more with ``backend.coarser()`` (half the resolution) and report the relative
-        change of each derivative. Default: the backend's ``resolution_study_by_default`` (True for
+        Differentiate once more with ``backend.coarser()`` (half the resolution) and report the estimated
+        error of each derivative. Default: the backend's ``resolution_study_by_default`` (True for
         the quasi-steady backend, where it costs a few percent of an analysis; False for uvlm).
 
     Warns
@@ -161,7 +165,7 @@ def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", 
     StepStudyWarning
         When a derivative changes by more than 1% as the step is halved.
     ResolutionStudyWarning
-        When a derivative changes by more than 1% as the backend resolution is halved.
+        When the resolution study estimates a derivative's error above 1%.
     """
     if not (0 < step < 1):
         raise ValueError(f"step must lie in (0, 1) (nondimensional); got {step!r}")
@@ -200,11 +204,12 @@ def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", 
 
 
 def _resolution_study(flyer, backend, scales, step, base, D, run):
-    """Relative change of each derivative with ``backend.coarser()``, and the ``resolution`` record.
+    """Estimated relative error of each derivative from ``backend.coarser()``, and the ``resolution`` record.
 
     The six full-step states are evaluated by the coarse copy at the same (finely trimmed) flyer, so the
-    change is that of the derivative estimate itself; the trim's own shift with resolution is second
-    order in the loads' errors and not included.
+    change is that of the derivative estimate itself. A backend that states its order of convergence
+    ``p`` (``resolution_order``) gets Richardson's estimate of the error of its own (fine) result,
+    ``change / (2^p - 1)``; without one the change itself is reported, the pessimistic estimate.
     """
     name = getattr(backend, "name", type(backend).__name__)
     if run is None:
@@ -227,23 +232,32 @@ def _resolution_study(flyer, backend, scales, step, base, D, run):
         dim = step * (scales.U_ref if col != "q" else 1.0 / scales.t_ref)
         Dc[:, j] = (loads[2 * j] - loads[2 * j + 1]) / (2 * dim)
     change = _relative_change(D, Dc)
-    study = {f"{r}_{c}": float(change[i, j]) for i, r in enumerate(ROWS) for j, c in enumerate(COLS)}
+    order = getattr(backend, "resolution_order", None)
+    factor = 1.0 / (2.0**order - 1.0) if order else 1.0
+    halving = {f"{r}_{c}": float(change[i, j]) for i, r in enumerate(ROWS) for j, c in enumerate(COLS)}
+    study = {k: v * factor for k, v in halving.items()}
     fine_opts = backend.options() if hasattr(backend, "options") else {}
     coarse_opts = coarse.options() if hasattr(coarse, "options") else {}
     halved = [f"{k} {fine_opts[k]} -> {v}" for k, v in coarse_opts.items()
               if k in fine_opts and fine_opts[k] != v and k != "diagnostics"]
+    how = (f"change when the backend resolution is halved ({', '.join(halved) or 'coarser copy'}, same trimmed "
+           "flyer)")
     record = {"status": "computed",
-              "note": "relative change of each derivative when the backend resolution is halved ("
-                      + (", ".join(halved) or "coarser copy") + "), at the same trimmed flyer",
+              "note": ("estimated relative error of each derivative: the " + how
+                       + f" / (2^{order:g} - 1), the backend's order of convergence {order:g}") if order else
+                      ("relative " + how),
+              "order": order,
+              "change_on_halving": halving,
               "coarser_options": {k: v for k, v in coarse_opts.items() if k != "diagnostics"},
               "backend_evaluations": getattr(coarse, "evaluations", 0) - n0,
               "wall_s": time.perf_counter() - t0}
     bad = [k for k, v in study.items() if v > RESOLUTION_STUDY_WARNING]
     if bad:
         warnings.warn(
-            "halving the backend resolution changed " + ", ".join(f"{k} by {study[k]:.2%}" for k in bad)
-            + f" (threshold {RESOLUTION_STUDY_WARNING:.0%}); the derivatives may not be converged in the "
-            f"backend's resolution ({', '.join(halved)}): raise it",
+            "the resolution check estimates " + ", ".join(f"{k} off by {study[k]:.2%}" for k in bad)
+            + f" (threshold {RESOLUTION_STUDY_WARNING:.0%}; halving the resolution, {', '.join(halved)}, changed "
+            + ", ".join(f"{k} by {halving[k]:.2%}" for k in bad)
+            + "): the derivatives are not converged in the backend's resolution; raise it",
             ResolutionStudyWarning, stacklevel=3,
         )
     return study, record

@@ -77,8 +77,8 @@ def analysis_text(r: StabilityResult) -> str:
                      f"M {tr.residual['M']:.2e} N m (weight {W:.4g} N)")
     d = r.derivatives
     lines += ["", f"Stability derivatives (central differences, nondimensional step {_fmt(d.step)}; "
-              "step study: relative change when the step is halved; resolution: the same when the "
-              "backend resolution is halved)"]
+              "step study: relative change when the step is halved; resolution: estimated error from "
+              "halving the backend resolution)"]
     lines.append(f"  {'':6s} {'nondim':>11s} {'dimensional':>14s} {'unit':<7s} {'step study':>10s} {'resolution':>10s}")
     for rname in ROWS:
         for cname in COLS:

@@ -185,12 +185,16 @@ class BaseBackend:
     half its resolution from :meth:`coarser` (None when it cannot); the derivative estimator
     differentiates with both and reports the relative change of each derivative, as it does for the
     step. ``resolution_study_by_default`` says whether that check is cheap enough (a small fraction of
-    an analysis) to run without being asked.
+    an analysis) to run without being asked; ``resolution_order``, the order ``p`` at which the
+    backend's discretisation error falls with its resolution, turns the change into Richardson's
+    estimate of the error of the fine result, ``change / (2^p - 1)`` (None: report the change itself).
     """
 
     name = "base"
     #: run the resolution check unless the caller says otherwise (only for backends where it is cheap)
     resolution_study_by_default = False
+    #: order of convergence with the resolution, if known (None: the check reports the raw change)
+    resolution_order: float | None = None
 
     def __init__(self):
         self.evaluations = 0

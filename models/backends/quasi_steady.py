@@ -243,9 +243,14 @@ class QuasiSteadyBackend(BaseBackend):
         self._v_guess: np.ndarray | None = None
         self.induced_iterations = 0  # secant iterations, for benchmarks
 
-    #: the resolution check costs two batched calls at a quarter of the grid (about 6 % of an analysis,
-    #: docs/physics.md), so it runs in every analysis
+    #: the resolution check costs one batched call of six states at a quarter of the grid (a few percent
+    #: of an analysis, docs/physics.md), so it runs in every analysis
     resolution_study_by_default = True
+    #: second order: the cycle mean (trapezoid rule on a periodic grid) and the span quadrature meet
+    #: kinks of the integrand (the folded angle of attack and the lift ramps where the flow crosses the
+    #: chord or its normal, which the induced velocity moves along the span), so the error falls as
+    #: the square of the resolution, not spectrally (docs/physics.md, Resolution)
+    resolution_order = 2
 
     def coarser(self) -> "QuasiSteadyBackend | None":
         """The same backend with n_time and n_span halved (not below 8 and 2); None if both are at that floor.

@@ -26,6 +26,7 @@ class GridMock(BaseBackend):
 
     name = "grid-mock"
     resolution_study_by_default = True
+    resolution_order = 2
 
     def __init__(self, n=16, c=1.0, can_coarsen=True):
         super().__init__()
@@ -46,26 +47,40 @@ class GridMock(BaseBackend):
         return CycleLoads(F, Mo, F[:, None], Mo[:, None])
 
 
-def test_relative_change_of_a_second_order_error(bee):
+def test_estimate_of_a_second_order_error(bee):
     n, c = 32, 1.0
     with warnings.catch_warnings():
-        warnings.simplefilter("error", ResolutionStudyWarning)  # the change is 0.29%: no warning
+        warnings.simplefilter("error", ResolutionStudyWarning)  # the estimated error is 0.1%: no warning
         d = estimate_derivatives(bee, GridMock(n, c))
-    # by hand: |K (1 + c/n^2) - K (1 + 4c/n^2)| / |K (1 + 4c/n^2)| for every entry
-    expected = 3 * c / n**2 / (1 + 4 * c / n**2)
+    # by hand: the change |K (1 + c/n^2) - K (1 + 4c/n^2)| / |K (1 + 4c/n^2)| for every entry ...
+    change = 3 * c / n**2 / (1 + 4 * c / n**2)
+    # ... and the mock's true relative error |K (1 + c/n^2) - K| / |K|, which Richardson's change/3 estimates
+    true_error = c / n**2
     assert set(d.resolution_study) == set(NAMES)
     for k in NAMES:
-        assert d.resolution_study[k] == pytest.approx(expected, rel=1e-6), k  # exact linear loads: round-off
-    assert d.resolution["status"] == "computed"
+        assert d.resolution["change_on_halving"][k] == pytest.approx(change, rel=1e-6), k  # linear loads: round-off
+        assert d.resolution_study[k] == pytest.approx(change / 3, rel=1e-6), k
+        # the estimate is right to the next order, 4 c / n^2 relative (0.4% here)
+        assert d.resolution_study[k] == pytest.approx(true_error, rel=5 * c / n**2), k
+    assert d.resolution["status"] == "computed" and d.resolution["order"] == 2
     assert "n 32 -> 16" in d.resolution["note"]
     assert d.resolution["coarser_options"] == {"n": 16}
     assert d.resolution["backend_evaluations"] == 6  # the six full-step states, once
     assert d.evaluations == 13  # the fine backend's count is not changed by the study
 
 
+def test_without_an_order_the_change_itself(bee):
+    class NoOrder(GridMock):
+        resolution_order = None
+
+    d = estimate_derivatives(bee, NoOrder(32, 1.0))
+    assert d.resolution_study["X_u"] == pytest.approx(3 / 32**2 / (1 + 4 / 32**2), rel=1e-6)
+
+
 def test_warns_above_one_percent(bee):
-    with pytest.warns(ResolutionStudyWarning, match="halving the backend resolution changed X_u by"):
-        d = estimate_derivatives(bee, GridMock(8, 1.0))  # 3/64/(1 + 4/64) = 4.4% for every derivative
+    # change 3 c/n^2/(1 + 4 c/n^2) = 15% at n = 4, estimate 5% for every derivative
+    with pytest.warns(ResolutionStudyWarning, match="the resolution check estimates X_u off by 5.00%"):
+        d = estimate_derivatives(bee, GridMock(4, 1.0))
     assert min(d.resolution_study.values()) > 0.01
 
 
@@ -130,7 +145,7 @@ def test_json_and_text_show_it(analysis):
     assert doc["resolution"]["status"] == "computed"
     assert doc["resolution"]["coarser_options"]["n_time"] == analysis.backend_options["n_time"] // 2
     text = analysis_text(analysis)
-    assert "resolution study: computed" in text
+    assert "resolution study: computed: estimated relative error" in text
     header = next(line for line in text.splitlines() if line.split()[:1] == ["nondim"])
     assert header.split()[-1] == "resolution"
 
