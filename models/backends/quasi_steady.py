@@ -36,8 +36,8 @@ LIFT_RAMP_LOW = np.radians(2.0)  # [rad] see the lift-continuity note in _elemen
 LIFT_RAMP_HIGH = np.radians(10.0)  # [rad]
 #: Default resolution: time steps per wingbeat and blade elements per wing (docs/physics.md, "Resolution":
 #: the measured convergence study these are chosen from)
-DEFAULT_N_TIME = 96
-DEFAULT_N_SPAN = 12
+DEFAULT_N_TIME = 160
+DEFAULT_N_SPAN = 40
 #: Largest n_time, n_span and n_time * n_span accepted without ``allow_large=True``: the batched arrays
 #: hold (states x pairs x 2 sides x n_time x n_span) doubles, about 0.4 GB each at this product for a
 #: 13-state derivative batch of two pairs, and the converged study grids stay well inside
