@@ -1,9 +1,9 @@
 """Convergence of the quasi-steady backend's derivatives and eigenvalues with its resolution.
 
 Generates the section between ``<!-- generated: convergence -->`` and ``<!-- end generated:
-convergence -->`` of docs/physics.md: every built-in model is trimmed and differentiated at several
-grids (n_time x n_span), each grid with its own trim, and compared with a reference four times finer
-in both than the default. ``python docs/scripts/convergence.py`` prints the markdown.
+convergence -->`` of docs/physics.md: every built-in model is trimmed and differentiated at the old
+and the present default grid (n_time x n_span), each grid with its own trim, and compared with a
+reference four times finer in both than the default. ``python docs/scripts/convergence.py`` prints the markdown.
 """
 
 from __future__ import annotations
@@ -37,15 +37,16 @@ def relative_errors(d: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return np.abs(d - ref) / np.maximum(np.abs(ref), ROW_FLOOR * row)
 
 
-def analysis(name: str, n_time: int, n_span: int, start=None):
+def analysis(name: str, n_time: int, n_span: int, start=None, reference=False):
     """Trimmed derivatives (nondimensional, in NAMES order), sorted eigenvalues, the resolution check's
-    largest change and the trimmed flyer, at one grid. ``start``: a trimmed flyer to start the trim from."""
+    largest estimate and the trimmed flyer, at one grid. ``start``: a trimmed flyer to start the trim
+    from; ``reference``: skip the resolution check (not needed there, and not free on a fine grid)."""
     be = QuasiSteadyBackend(n_time, n_span, allow_large=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the coarse grids warn, as they should; the table says by how much
         tr = trim(start if start is not None else load_model(name), be)
         sc = ReferenceScales.from_flyer(tr.flyer)
-        d = estimate_derivatives(tr.flyer, be, scales=sc)
+        d = estimate_derivatives(tr.flyer, be, scales=sc, resolution_study=not reference)
     D = np.array([d.nondimensional[k] for k in NAMES])
     ev = np.sort_complex(np.linalg.eigvals(system_matrix(d.nondimensional, sc.m_plus, sc.Iy_plus, sc.g_plus)))
     check = max(d.resolution_study.values()) if d.resolution_study else float("nan")
@@ -59,39 +60,36 @@ def _cell(D, ev, ref_D, ref_ev) -> str:
 
 
 def study(models=None):
-    """Rows of the table: per model, the grids' errors against the 4x reference."""
+    """Per model: the old default, the default and the 4x reference, each trimmed on its own."""
     nt, ns = DEFAULT_N_TIME, DEFAULT_N_SPAN
-    grids = [OLD_DEFAULT, (max(8, nt // 2), max(2, ns // 2)), (nt, ns), (2 * nt, 2 * ns)]
     rows = []
     for name in models or builtin_models():
-        res = {g: analysis(name, *g) for g in grids}
-        ref = analysis(name, 4 * nt, 4 * ns, start=res[(2 * nt, 2 * ns)][3])  # warm-started trim, same tolerance
-        rows.append((name, res, ref))
-    return grids, rows
+        old = analysis(name, *OLD_DEFAULT)
+        default = analysis(name, nt, ns)
+        ref = analysis(name, 4 * nt, 4 * ns, start=default[3], reference=True)  # trim warm-started, same tolerance
+        rows.append((name, old, default, ref))
+    return rows
 
 
 def convergence() -> str:
     """The markdown section (a table and its legend)."""
-    grids, rows = study()
     nt, ns = DEFAULT_N_TIME, DEFAULT_N_SPAN
-    label = {OLD_DEFAULT: "{} x {} (old default)", (nt, ns): "**{} x {} (default)**",
-             (max(8, nt // 2), max(2, ns // 2)): "{} x {} (resolution check)"}
-    head = [label.get(g, "{} x {}").format(*g) for g in grids]
-    out = ["| model | " + " | ".join(head) + " | resolution check at the default |",
-           "|---|" + "---|" * (len(grids) + 1)]
+    out = [f"| model | {OLD_DEFAULT[0]} x {OLD_DEFAULT[1]} (old default) | **{nt} x {ns} (default)** | "
+           f"resolution check at the default ({max(8, nt // 2)} x {max(2, ns // 2)}) |",
+           "|---|---|---|---|"]
     worst = 0.0
-    for name, res, ref in rows:
-        cells = [_cell(res[g][0], res[g][1], ref[0], ref[1]) for g in grids]
-        worst = max(worst, relative_errors(res[(nt, ns)][0], ref[0]).max())
-        out.append(f"| {name} | " + " | ".join(cells) + f" | {res[(nt, ns)][2]:.2%} |")
+    for name, old, default, ref in study():
+        worst = max(worst, relative_errors(default[0], ref[0]).max())
+        out.append(f"| {name} | {_cell(old[0], old[1], ref[0], ref[1])} | {_cell(default[0], default[1], ref[0], ref[1])} "
+                   f"| {default[2]:.2%} |")
     out += ["",
             f"Each cell: the largest relative error of the nine derivatives (which one), then of the four "
             f"eigenvalues, against a reference grid of {4 * nt} x {4 * ns} (four times the default in "
             f"n_time and n_span); every grid is trimmed on its own. A derivative smaller than "
             f"{ROW_FLOOR:g} of its row's largest is measured against that {ROW_FLOOR:g}. The last column is "
-            f"the resolution check every analysis reports (the largest change of a derivative when "
-            f"n_time and n_span are halved, at the same trim). Largest error at the default: "
-            f"{worst:.2%} (criterion {TOLERANCE:.1%})."]
+            f"the resolution check every analysis reports: its largest estimated error, the change of a "
+            f"derivative when n_time and n_span are halved (same trim) divided by 3. Largest error at the "
+            f"default: {worst:.2%} (criterion {TOLERANCE:.1%})."]
     return "\n".join(out)
 
 
