@@ -221,7 +221,8 @@ class QuasiSteadyBackend(BaseBackend):
         self.allow_large = bool(allow_large)
         for key, val in (("translational", translational), ("rotational", rotational),
                          ("added_mass", added_mass), ("induced", induced)):
-            if not isinstance(val, (bool, np.bool_)):
+            # 0 and 1 are fine; a string such as "false" would be truthy, so it is refused
+            if not (isinstance(val, (bool, np.bool_)) or (isinstance(val, (int, np.integer)) and val in (0, 1))):
                 raise ValueError(f"{key} must be true or false; got {val!r}")
         self.translational, self.rotational, self.added_mass = bool(translational), bool(rotational), bool(added_mass)
         self.induced = bool(induced)

@@ -89,3 +89,9 @@ def dragonfly_flyer():
     from models import load_model
 
     return load_model("dragonfly")
+
+
+@pytest.mark.parametrize("value", ["false", 2, None])
+def test_switches_refuse_what_is_not_a_truth_value(value):
+    with pytest.raises(ValueError, match="translational must be true or false"):
+        QuasiSteadyBackend(translational=value)
