@@ -157,8 +157,10 @@ def test_coarse_backend_warns(bee):
 
     be = QuasiSteadyBackend(n_time=16, n_span=4)
     tr = trim(bee, be)
-    with pytest.warns(ResolutionStudyWarning):
-        estimate_derivatives(tr.flyer, be)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StepStudyWarning)  # so coarse a grid fails the step study too
+        with pytest.warns(ResolutionStudyWarning):
+            estimate_derivatives(tr.flyer, be)
 
 
 def test_cost_under_thirty_percent_of_the_analysis():
