@@ -212,12 +212,12 @@ def _resolution_study(flyer, backend, scales, step, base, D, run):
     ``change / (2^p - 1)``; without one the change itself is reported, the pessimistic estimate.
     """
     name = getattr(backend, "name", type(backend).__name__)
-    if run is None:
-        run = bool(getattr(backend, "resolution_study_by_default", False))
-    if not run:
+    if run is False:
+        return None, {"status": "not run", "note": f"switched off by the caller; turn it on with {RESOLUTION_STUDY_HOW}"}
+    if run is None and not getattr(backend, "resolution_study_by_default", False):
         return None, {"status": "not run",
-                      "note": f"not run by default for the {name} backend (it would repeat the derivative runs "
-                              f"on a coarser grid); run it with {RESOLUTION_STUDY_HOW}"}
+                      "note": f"off by default for the {name} backend (it would repeat the derivative runs "
+                              f"on a coarser grid, too costly to run unasked); turn it on with {RESOLUTION_STUDY_HOW}"}
     coarser = getattr(backend, "coarser", None)
     coarse = coarser() if callable(coarser) else None
     if coarse is None:
