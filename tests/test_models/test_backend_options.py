@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 
 from models.backends import get_backend
@@ -95,3 +97,14 @@ def dragonfly_flyer():
 def test_switches_refuse_what_is_not_a_truth_value(value):
     with pytest.raises(ValueError, match="translational must be true or false"):
         QuasiSteadyBackend(translational=value)
+
+
+def test_pair_without_thrust_has_no_inflow(dragonfly_flyer):
+    """Rotational and added-mass forces average to round-off over a hovering cycle, so without the
+    translational force a pair has no thrust; the momentum inflow must settle at zero, not fail."""
+    from models import HOVER
+
+    be = QuasiSteadyBackend(translational=False)
+    loads = be.evaluate(dragonfly_flyer, [HOVER])
+    assert abs(loads.Z[0]) < 1e-9 * dragonfly_flyer.weight  # nothing carries the weight
+    assert np.all(be._v_guess == 0.0)
