@@ -39,8 +39,9 @@ LIFT_RAMP_HIGH = np.radians(10.0)  # [rad]
 DEFAULT_N_TIME = 160
 DEFAULT_N_SPAN = 40
 #: Largest n_time, n_span and n_time * n_span accepted without ``allow_large=True``: the batched arrays
-#: hold (states x pairs x 2 sides x n_time x n_span) doubles, about 0.4 GB each at this product for a
-#: 13-state derivative batch of two pairs, and the converged study grids stay well inside
+#: hold (states x pairs x 2 sides x n_time x n_span) doubles, 55 MB each at this product for a 13-state
+#: derivative batch of two pairs, with a dozen such temporaries alive at once; the study's reference
+#: grid (four times the default in both) stays inside
 MAX_N_TIME = 4096
 MAX_N_SPAN = 1024
 MAX_GRID_POINTS = 2**17
