@@ -10,8 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from derivatives.estimator import NAMES, Derivatives
-from models.errors import ModelFileError
-from models.loader import _Reader, read_toml
+from models.errors import ModelFileError, plain
+from models.loader import _Problems, _Reader, check_tree, read_toml
 
 TABLE_FORMAT = "flapstab-derivatives/1"
 
@@ -42,26 +42,38 @@ class DerivativeTable:
 
 
 def table_from_dict(data: dict, *, file: str = "<table>") -> DerivativeTable:
-    """Validate parsed TOML ``data`` as a derivative table."""
-    top = _Reader(data, "", file)
+    """Validate parsed TOML ``data`` as a derivative table.
+
+    Raises
+    ------
+    ModelFileError
+        Naming every problem of the table at once (as the model loader does), each with its key, the
+        value and what was expected; unknown keys are said not to be part of ``flapstab-derivatives/1``.
+    """
+    check_tree(data, file)
+    problems = _Problems(file)
+    top = _Reader.of(data, "", file, problems, TABLE_FORMAT)
+    if top is None:
+        problems.raise_any()
     fmt = top.raw("format", required=True)
-    if fmt != TABLE_FORMAT:
-        raise top.error("format", f"got {fmt!r}; expected {TABLE_FORMAT!r}")
+    if fmt is not None and fmt != TABLE_FORMAT:
+        raise ModelFileError(f"got {plain(fmt)}; expected {TABLE_FORMAT!r}", file=file, key="format")
     name = top.string("name", required=True)
     source = top.string("source", required=True)
     ref = top.sub("reference", required=True)
-    reference = PlusReference(
-        ref.positive("m_plus", "-", required=True),
-        ref.positive("Iy_plus", "-", required=True),
-        ref.positive("g_plus", "-", required=True),
-        ref.positive("wingbeat_frequency", "Hz"),
-    )
-    ref.finish()
+    plus = None
+    if ref is not None:
+        plus = (ref.positive("m_plus", "-", required=True), ref.positive("Iy_plus", "-", required=True),
+                ref.positive("g_plus", "-", required=True), ref.positive("wingbeat_frequency", "Hz"))
+        ref.finish()
     d = top.sub("derivatives", required=True)
-    values = {k: d.number(k, "nondimensional (conventions.md)", required=True) for k in NAMES}
-    d.finish()
+    values = None
+    if d is not None:
+        values = {k: d.number(k, "nondimensional (conventions.md)", required=True) for k in NAMES}
+        d.finish()
     top.finish()
-    return DerivativeTable(name, source, reference, Derivatives(values), file)
+    problems.raise_any()
+    return DerivativeTable(name, source, PlusReference(*plus), Derivatives(values), file)
 
 
 def load_derivative_table(path: str | Path) -> DerivativeTable:
