@@ -38,7 +38,7 @@ from typing import Sequence
 import numpy as np
 
 from models.backends import HOVER, BaseBackend, CycleLoads, FlightState, WingbeatHistory
-from models.errors import BackendError, ModelFileError
+from models.errors import BackendError, ModelFileError, plain
 from models.flyer import Flyer
 from models.kinematics import FourierSeries
 
@@ -70,6 +70,24 @@ STATE_TOLERANCE = 1e-9
 #: the frequency, roots and lengths within this relative amount: far below any physical change, far
 #: above the round-off of angles stored in degrees (~1e-16 rad)
 KINEMATICS_TOLERANCE = 1e-9
+#: largest cases.json read [bytes]: flapstab writes about 70 kB per wing pair (the angle histories)
+MAX_CASES_BYTES = 16 << 20
+#: largest result file read [bytes]: a million rows of t, X, Z, M at full precision; a longer history
+#: is resampled (or its early wingbeats dropped) before ingest
+MAX_RESULT_BYTES = 64 << 20
+#: most data rows of a result file (ten wingbeats at 100000 time steps each)
+MAX_RESULT_ROWS = 1_000_000
+#: most entries of cases.json's case list (a step study needs 13) and of the wing pairs
+MAX_CASES = 100
+MAX_PAIRS = 16
+#: most angle samples per wingbeat recorded in cases.json (flapstab writes 360)
+MAX_ANGLE_SAMPLES = 100_000
+#: integers of more digits are refused while cases.json is parsed (no SI quantity needs them; Python
+#: refuses to convert more than 4300 digits, and big ones overflow float conversion)
+_MAX_INT_DIGITS = 40
+#: the name of the model file copied into a cases directory by 'flapstab cases', so that the directory
+#: holds all it needs and ingest never reads a model outside it
+MODEL_FILE = "model.toml"
 ANGLES = ("positional", "pitch", "deviation")
 _ANGLE_FIELDS = {"stroke_plane_angle", "stroke_amplitude", "mean_stroke_angle", "aoa_downstroke",
                  "aoa_upstroke", "phase", "aoa_shift"}
@@ -262,13 +280,67 @@ def solver_conventions() -> dict:
 
 
 def model_reference(model: str | Path) -> str:
-    """What :func:`models.load_model` needs to load ``model`` again: a built-in name or an absolute path."""
+    """What ``cases.json`` records as ``model.reference``: the built-in name, or :data:`MODEL_FILE` for a
+    model file (copied into the cases directory by the command, see :func:`model_copy`)."""
     from models.loader import builtin_path
 
     s = str(model)
     if isinstance(model, str) and "/" not in s and not s.endswith(".toml") and builtin_path(s) is not None:
         return s
-    return str(Path(model).resolve())
+    return MODEL_FILE
+
+
+def model_copy(model: str | Path) -> dict:
+    """The files to write beside ``cases.json`` for ``model``: ``{MODEL_FILE: text}`` for a model file,
+    nothing for a built-in model (read with the same limits as :func:`models.load_model`)."""
+    from models.loader import MAX_FILE_BYTES, read_regular_file
+
+    if model_reference(model) != MODEL_FILE:
+        return {}
+    return {MODEL_FILE: read_regular_file(model, MAX_FILE_BYTES, what="model file").decode("utf-8-sig")}
+
+
+def _inside(path: Path, directory: Path) -> Path | None:
+    """``path`` with every link resolved if it lies inside ``directory`` (also resolved), else None."""
+    try:
+        real, top = path.resolve(strict=False), directory.resolve(strict=False)
+    except (OSError, RuntimeError):  # a link loop
+        return None
+    return real if real == top or top in real.parents else None
+
+
+def read_directory_file(path: Path, directory: Path, max_bytes: int, what: str, encoding: str = "utf-8") -> str:
+    """The text of ``path``, a regular file inside ``directory`` of at most ``max_bytes``.
+
+    A link that leads out of the directory is not followed (so nothing of a foreign file is read, nor
+    echoed in a message); FIFOs and devices are refused without blocking.
+
+    Raises
+    ------
+    FileNotFoundError
+        When ``path`` does not exist.
+    ResultFileError
+        Otherwise, naming the file and the limit.
+    """
+    from models.loader import read_regular_file
+
+    path = Path(path)
+    if not path.exists() and not path.is_symlink():
+        raise FileNotFoundError(str(path))
+    real = _inside(path, directory)
+    if real is None:
+        raise ResultFileError(f"is a link to a file outside the cases directory {directory}; not read (copy the "
+                              f"{what} into the directory)", file=path)
+    try:
+        raw = read_regular_file(real, max_bytes, what=what)
+    except ModelFileError as exc:
+        raise ResultFileError(exc.detail, file=path) from None
+    try:
+        return raw.decode(encoding)
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ResultFileError(f"not UTF-8 text (byte 0x{raw[exc.start]:02x} at byte offset {exc.start}); "
+                              f"expected a UTF-8 {what}", file=path, line=line) from None
 
 
 def _trim_block(tr: TrimResult, backend: str, backend_options: dict | None) -> dict:
@@ -314,7 +386,7 @@ def cases_document(tr: TrimResult, *, model: str | Path, trim_backend: str, back
         Samples per wingbeat of the angle histories.
     """
     if not (0 < step < 1):
-        raise ValueError(f"step must lie in (0, 1) (nondimensional); got {step!r}")
+        raise ValueError(f"step must lie in (0, 1) (nondimensional); got {plain(step)}")
     flyer = tr.flyer
     scales = ReferenceScales.from_flyer(flyer)
     cases = []
@@ -529,13 +601,24 @@ def same_state(a: FlightState, b: FlightState, scales: ReferenceScales) -> bool:
     return bool(np.all(np.abs(va - vb) <= STATE_TOLERANCE) and np.all(np.abs(ra - rb) <= STATE_TOLERANCE))
 
 
+class _LongInteger(ValueError):
+    """An integer literal of more than :data:`_MAX_INT_DIGITS` digits in cases.json."""
+
+
+def _parse_int(text: str) -> int:
+    digits = len(text.lstrip("-"))
+    if digits > _MAX_INT_DIGITS:
+        raise _LongInteger(digits)
+    return int(text)
+
+
 def _require(d, key, kind, path: Path, where: str):
     if not isinstance(d, dict) or key not in d:
         raise ResultFileError(f"missing key; expected the {CASES_FORMAT} document written by 'flapstab cases'",
                               file=path, key=f"{where}{key}")
     v = d[key]
     if kind is float:
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        ok = _finite(v)
         what = "a finite number"
     elif kind is int:
         ok = isinstance(v, int) and not isinstance(v, bool)
@@ -544,8 +627,14 @@ def _require(d, key, kind, path: Path, where: str):
         ok = isinstance(v, kind)
         what = {dict: "an object", list: "a list", str: "a string"}.get(kind, str(kind))
     if not ok:
-        raise ResultFileError(f"got {v!r}; expected {what}", file=path, key=f"{where}{key}")
+        raise ResultFileError(f"got {plain(v)}; expected {what}", file=path, key=f"{where}{key}")
     return v
+
+
+def _finite(v) -> bool:
+    from models.loader import is_number
+
+    return is_number(v)
 
 
 def read_cases(directory: str | Path) -> CasesDocument:
@@ -557,50 +646,69 @@ def read_cases(directory: str | Path) -> CasesDocument:
         Missing file, JSON syntax error (with its line), wrong format, missing or ill-typed keys, or
         cases that are not the 13 states of the recorded reference and step.
     """
+    from models.loader import check_tree
+
     directory = Path(directory)
     path = directory / CASES_FILE
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_directory_file(path, directory, MAX_CASES_BYTES, "cases.json document")
     except FileNotFoundError:
         raise ResultFileError("no such file; write it with 'flapstab cases MODEL --out DIR'", file=path) from None
     except OSError as exc:
         raise ResultFileError(f"cannot read: {exc.strerror or exc}", file=path) from None
     try:
-        data = json.loads(text)
+        data = json.loads(text, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise ResultFileError(f"invalid JSON: {exc.msg} (column {exc.colno})", file=path, line=exc.lineno) from None
+    except _LongInteger as exc:
+        m = re.search(r"(?<![\d.eE+-])-?\d{%d,}" % (_MAX_INT_DIGITS + 1), text)
+        line = text.count("\n", 0, m.start()) + 1 if m else None
+        raise ResultFileError(f"an integer of {exc.args[0]} digits; expected numbers within the float range "
+                              f"(integers of at most {_MAX_INT_DIGITS} digits)", file=path, line=line) from None
+    except RecursionError:
+        raise ResultFileError("objects or arrays nested too deeply to parse; expected the flapstab-cases/1 "
+                              "document written by 'flapstab cases'", file=path) from None
     if not isinstance(data, dict):
         raise ResultFileError(f"expected a JSON object of format {CASES_FORMAT}", file=path)
+    check_tree(data, str(path), language="JSON")
     fmt = data.get("format")
     if fmt != CASES_FORMAT:
-        raise ResultFileError(f"got {fmt!r}; expected {CASES_FORMAT!r}", file=path, key="format")
+        raise ResultFileError(f"got {plain(fmt)}; expected {CASES_FORMAT!r}", file=path, key="format")
+    model = _require(data, "model", dict, path, "")
+    ref_name = model.get("reference")
+    if ref_name is not None and not isinstance(ref_name, str):
+        raise ResultFileError(f"got {plain(ref_name)}; expected a built-in model name or the name of the model "
+                              f"file in the cases directory ({MODEL_FILE!r})", file=path, key="model.reference")
     ref = _require(data, "reference", dict, path, "")
     vals = {k: _require(ref, k, float, path, "reference.") for k in
             ("U_ref", "c_ref", "t_ref", "S_ref", "air_density", "mass", "pitch_inertia", "gravity")}
     for k, v in vals.items():
         if v <= 0:
-            raise ResultFileError(f"got {v!r}; expected a positive number (SI)", file=path, key=f"reference.{k}")
+            raise ResultFileError(f"got {plain(v)}; expected a positive number (SI)", file=path, key=f"reference.{k}")
     scales = ReferenceScales(**vals)
     step = _require(data, "step", float, path, "")
     if not (0 < step < 1):
-        raise ResultFileError(f"got {step!r}; expected a nondimensional step in (0, 1)", file=path, key="step")
+        raise ResultFileError(f"got {plain(step)}; expected a nondimensional step in (0, 1)", file=path, key="step")
     period = _require(data, "wingbeat_period", float, path, "")
     if abs(period - scales.t_ref) > 1e-12 * scales.t_ref:
-        raise ResultFileError(f"got {period!r} s; expected the reference time t_ref = {scales.t_ref!r} s",
+        raise ResultFileError(f"got {plain(period)} s; expected the reference time t_ref = {plain(scales.t_ref)} s",
                               file=path, key="wingbeat_period")
-    _require(data, "model", dict, path, "")
     _require(data, "trim", dict, path, "")
     kin = _require(data, "kinematics", dict, path, "")
     _require(kin, "frequency", float, path, "kinematics.")
-    try:
-        t = np.asarray(_require(kin, "t", list, path, "kinematics."), dtype=float)
-    except (TypeError, ValueError):
-        t = np.array([np.nan])
+    t_raw = _require(kin, "t", list, path, "kinematics.")
+    if len(t_raw) > MAX_ANGLE_SAMPLES:
+        raise ResultFileError(f"has {len(t_raw)} sample times; at most {MAX_ANGLE_SAMPLES} accepted "
+                              f"(flapstab writes {ANGLE_SAMPLES})", file=path, key="kinematics.t")
+    t = _float_array(t_raw)
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise ResultFileError("expected increasing finite sample times [s]", file=path, key="kinematics.t")
     pairs = _require(kin, "pairs", list, path, "kinematics.")
     if not pairs:
         raise ResultFileError("expected at least one wing pair", file=path, key="kinematics.pairs")
+    if len(pairs) > MAX_PAIRS:
+        raise ResultFileError(f"has {len(pairs)} wing pairs; at most {MAX_PAIRS} accepted", file=path,
+                              key="kinematics.pairs")
     angles = {k: [] for k in ANGLES}
     names = []
     for p, rec in enumerate(pairs):
@@ -608,35 +716,34 @@ def read_cases(directory: str | Path) -> CasesDocument:
         names.append(str(rec.get("name", f"pair {p}")) if isinstance(rec, dict) else "")
         _require(rec, "length", float, path, where)
         root = _require(rec, "root", list, path, where)
-        if len(root) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in root):
-            raise ResultFileError(f"got {root!r}; expected three numbers [m]", file=path, key=where + "root")
+        if len(root) != 3 or not all(_finite(x) for x in root):
+            raise ResultFileError(f"got {plain(root)}; expected three numbers [m]", file=path, key=where + "root")
         for k in ANGLES:
-            v = _require(rec, k, list, path, where)
-            try:
-                arr = np.asarray(v, dtype=float)
-            except (TypeError, ValueError):
-                arr = np.array([np.nan])
+            arr = _float_array(_require(rec, k, list, path, where))
             if arr.shape != (len(t),) or not np.all(np.isfinite(arr)):
                 raise ResultFileError(f"expected {len(t)} finite angles [deg], one per sample time",
                                       file=path, key=where + k)
             angles[k].append(np.radians(arr))
     raw_cases = _require(data, "cases", list, path, "")
+    if len(raw_cases) > MAX_CASES:
+        raise ResultFileError(f"has {len(raw_cases)} cases; at most {MAX_CASES} accepted (a step study needs 13)",
+                              file=path, key="cases")
     expected = make_cases(scales, step)
     by_id = {}
     for i, rec in enumerate(raw_cases):
         where = f"cases[{i}]."
         cid = _require(rec, "id", str, path, where)
         if cid in by_id:
-            raise ResultFileError(f"duplicate case id {cid!r}", file=path, key=where + "id")
+            raise ResultFileError(f"duplicate case id {plain(cid)}", file=path, key=where + "id")
         fname = _require(rec, "file", str, path, where)
-        if Path(fname).name != fname or not fname.endswith(".csv"):
-            raise ResultFileError(f"got {fname!r}; expected a .csv file name inside the cases directory",
+        if Path(fname).name != fname or not fname.endswith(".csv") or fname.startswith("."):
+            raise ResultFileError(f"got {plain(fname)}; expected a .csv file name inside the cases directory",
                                   file=path, key=where + "file")
         st = _require(rec, "state", dict, path, where)
         comps = [_require(st, k, float, path, where + "state.") for k in ("u", "w", "q", "v", "p", "r")]
         fs = _require(st, "freestream", list, path, where + "state.")
-        if len(fs) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in fs):
-            raise ResultFileError(f"got {fs!r}; expected three finite numbers [m/s]", file=path,
+        if len(fs) != 3 or not all(_finite(x) for x in fs):
+            raise ResultFileError(f"got {plain(fs)}; expected three finite numbers [m/s]", file=path,
                                   key=where + "state.freestream")
         by_id[cid] = (rec, FlightState(*comps, tuple(float(x) for x in fs)), fname)
     cases = []
@@ -657,6 +764,14 @@ def read_cases(directory: str | Path) -> CasesDocument:
         raise ResultFileError("two cases share a result file", file=path, key="cases")
     return CasesDocument(directory, path, data, scales, step, period, tuple(cases), tuple(names), t,
                          {k: np.array(v) for k, v in angles.items()})
+
+
+def _float_array(values: list) -> np.ndarray:
+    """``values`` as a float array, or ``[nan]`` (rejected by the caller's finiteness check) when they
+    are not all finite numbers."""
+    if not all(_finite(x) for x in values):
+        return np.array([np.nan])
+    return np.asarray(values, dtype=float)
 
 
 # -- reading and averaging result files -----------------------------------------------------------------
@@ -686,12 +801,12 @@ def _columns(names: list[str], path: Path, line: int, n_pairs: int) -> tuple[lis
                     f"optionally with X_pair<i>, Z_pair<i>, M_pair<i> for every pair i = 0..{n_pairs - 1}")
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
-        raise ResultFileError(f"duplicate column(s) {dup}; {expected_msg}", file=path, line=line)
+        raise ResultFileError(f"duplicate column(s) {plain(dup)}; {expected_msg}", file=path, line=line)
     missing = [c for c in RESULT_COLUMNS if c not in names]
     extra = [n for n in names if n not in RESULT_COLUMNS and not PAIR_COLUMN.match(n)]
     if missing or extra:
         what = (f"missing {missing}" if missing else "") + ("; " if missing and extra else "") + (
-            f"unknown {extra}" if extra else "")
+            f"unknown {plain(extra)}" if extra else "")
         raise ResultFileError(f"wrong column set ({what}); {expected_msg}", file=path, line=line)
     main = [names.index(c) for c in RESULT_COLUMNS]
     pair_names = [n for n in names if PAIR_COLUMN.match(n)]
@@ -699,39 +814,58 @@ def _columns(names: list[str], path: Path, line: int, n_pairs: int) -> tuple[lis
         return main, None
     want = [f"{r}_pair{p}" for p in range(n_pairs) for r in ROWS]
     if sorted(pair_names) != sorted(want):
-        raise ResultFileError(f"wrong per-pair columns {pair_names}; expected all of {want} or none", file=path,
+        raise ResultFileError(f"wrong per-pair columns {plain(pair_names)}; expected all of {want} or none", file=path,
                               line=line)
     return main, [[names.index(f"{r}_pair{p}") for r in ROWS] for p in range(n_pairs)]
 
 
-def read_result_file(path: str | Path, n_pairs: int = 1) -> ResultHistory:
+def read_result_file(path: str | Path, n_pairs: int = 1, directory: str | Path | None = None) -> ResultHistory:
     """Read and validate a result CSV.
+
+    Parameters
+    ----------
+    path : str or Path
+        The result file.
+    n_pairs : int
+        Wing pairs of the flyer (for the optional per-pair columns).
+    directory : str or Path, optional
+        The cases directory (default: the file's own directory): a link leading out of it is not
+        followed.
 
     Raises
     ------
     ResultFileError
-        Missing or unreadable file, no header, wrong column set (line of the header), a row with the
-        wrong number of fields, a non-numeric or non-finite value, or a time that does not increase
-        (each with its line).
+        Missing or unreadable file, a link out of the directory, not a regular file, more than
+        :data:`MAX_RESULT_BYTES` bytes or :data:`MAX_RESULT_ROWS` rows, no header, wrong column set (line
+        of the header), a row with the wrong number of fields, a non-numeric or non-finite value, or a
+        time that does not increase (each with its line).
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        text = read_directory_file(path, Path(directory) if directory is not None else path.parent,
+                                   MAX_RESULT_BYTES, "result file", encoding="utf-8-sig")
     except FileNotFoundError:
         raise ResultFileError("no such file; the external solver must write it (docs/external-solvers.md)",
                               file=path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ResultFileError(f"cannot read: {getattr(exc, 'strerror', None) or exc}", file=path) from None
+    except OSError as exc:
+        raise ResultFileError(f"cannot read: {exc.strerror or exc}", file=path) from None
     lines = text.splitlines()
     content = [i for i, s in enumerate(lines) if s.strip() and not s.lstrip().startswith("#")]
     if not content:
         raise ResultFileError("empty file; expected a header line and data rows", file=path)
     header = content[0]
     names = [c.strip() for c in lines[header].split(",")]
+    if len(names) > len(RESULT_COLUMNS) + 3 * n_pairs:
+        raise ResultFileError(f"{len(names)} columns in the header; expected at most {len(RESULT_COLUMNS) + 3 * n_pairs} "
+                              f"({', '.join(RESULT_COLUMNS)} and X_pair<i>, Z_pair<i>, M_pair<i> for i = 0..{n_pairs - 1})",
+                              file=path, line=header + 1)
     main, pair_idx = _columns(names, path, header + 1, n_pairs)
     rows = content[1:]
     if not rows:
         raise ResultFileError("no data rows after the header", file=path)
+    if len(rows) > MAX_RESULT_ROWS:
+        raise ResultFileError(f"{len(rows)} data rows; at most {MAX_RESULT_ROWS} accepted (resample the history or "
+                              "drop its early wingbeats)", file=path)
     fields_ = [lines[i].split(",") for i in rows]
     lengths = np.fromiter((len(f) for f in fields_), dtype=int, count=len(fields_))
     bad = np.flatnonzero(lengths != len(names))
@@ -747,20 +881,20 @@ def read_result_file(path: str | Path, n_pairs: int = 1) -> ResultHistory:
                 try:
                     float(v)
                 except ValueError:
-                    raise ResultFileError(f"non-numeric value {v.strip()!r} in column {name}", file=path,
+                    raise ResultFileError(f"non-numeric value {plain(v.strip())} in column {name}", file=path,
                                           line=rows[i] + 1) from None
         raise  # pragma: no cover - numpy and float() disagree
     finite = np.isfinite(data)
     if not finite.all():
         i, j = np.argwhere(~finite)[0]
-        raise ResultFileError(f"non-finite value {lines[rows[i]].split(',')[j].strip()!r} in column {names[j]}",
+        raise ResultFileError(f"non-finite value {plain(lines[rows[i]].split(',')[j].strip())} in column {names[j]}",
                               file=path, line=rows[i] + 1)
     t = data[:, main[0]]
     dt = np.diff(t)
     nonincr = np.flatnonzero(dt <= 0)
     if nonincr.size:
         i = nonincr[0] + 1
-        raise ResultFileError(f"time t = {t[i]!r} s does not increase (previous row t = {t[i - 1]!r} s); "
+        raise ResultFileError(f"time t = {plain(t[i])} s does not increase (previous row t = {plain(t[i - 1])} s); "
                               "expected strictly increasing times", file=path, line=rows[i] + 1)
     loads = data[:, main[1:]]
     pairs = None if pair_idx is None else np.stack([data[:, idx] for idx in pair_idx])
@@ -929,7 +1063,8 @@ class ExternalBackend(BaseBackend):
     def history(self, case: Case) -> ResultHistory:
         """The validated result file of ``case`` (read once)."""
         if case.id not in self._histories_cache:
-            self._histories_cache[case.id] = read_result_file(self.cases.result_path(case), self.cases.n_pairs)
+            self._histories_cache[case.id] = read_result_file(self.cases.result_path(case), self.cases.n_pairs,
+                                                              self.cases.directory)
         return self._histories_cache[case.id]
 
     def result(self, case: Case | str) -> CaseResult:
@@ -954,7 +1089,7 @@ class ExternalBackend(BaseBackend):
             return
         why = self.cases.kinematics_mismatch(flyer)
         if why:
-            raise BackendError(f"external backend: flyer {flyer.name!r} is not the trimmed flyer the cases in "
+            raise BackendError(f"external backend: flyer {plain(flyer.name)} is not the trimmed flyer the cases in "
                                f"{self.cases.path} were written for ({why}); the results hold only for it")
 
     def _evaluate(self, flyer: Flyer | None, states: Sequence[FlightState]) -> CycleLoads:
@@ -1075,14 +1210,31 @@ def rebuild_trim(cases: CasesDocument, base_loads: np.ndarray) -> tuple[TrimResu
         values = np.array([tr_rec["values"][c] * f for c, f in zip(controls, conv)], dtype=float)
         offsets = np.array([tr_rec["offsets"][c] * f for c, f in zip(controls, conv)], dtype=float)
         eff = np.array([[tr_rec["effectiveness"][c][r] / f for c, f in zip(controls, conv)] for r in ROWS], dtype=float)
-    except (KeyError, TypeError, ValueError) as exc:
-        return None, f"the trim record of {cases.path} is incomplete ({exc!r}); trim not shown"
+        iterations = tr_rec.get("iterations", 0)
+        if not (isinstance(iterations, int) and not isinstance(iterations, bool) and 0 <= iterations <= 10**9):
+            raise ValueError(f"iterations = {plain(iterations)}, expected a count")
+        if not all(np.all(np.isfinite(a)) for a in (values, offsets, eff)):
+            raise ValueError("non-finite control values, offsets or effectiveness")
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        return None, f"the trim record of {cases.path} is incomplete ({type(exc).__name__} {plain(str(exc))}); trim not shown"
     if not ref_name:
         return None, f"{cases.path} names no model; trim not shown"
+    from models.loader import builtin_path
+
+    if "/" not in ref_name and not ref_name.endswith(".toml") and builtin_path(ref_name) is not None:
+        target = ref_name
+    else:
+        # a file is read only from inside the cases directory ('flapstab cases' copies it there): a
+        # cases.json from elsewhere must not make ingest read, or quote, files outside it
+        target = _inside(cases.directory / ref_name, cases.directory)
+        if target is None:
+            return None, (f"model {plain(ref_name)} is outside the cases directory {cases.directory} and was not "
+                          f"read (copy the model file into the directory as {MODEL_FILE!r} and name it in "
+                          "model.reference); trim not shown")
     try:
-        flyer = load_model(ref_name).with_controls(controls, offsets)
+        flyer = load_model(target if isinstance(target, str) else str(target)).with_controls(controls, offsets)
     except (ModelFileError, OSError, KeyError) as exc:
-        return None, f"model {ref_name!r} could not be loaded ({exc}); trim not shown"
+        return None, f"model {plain(ref_name)} could not be loaded ({exc}); trim not shown"
     why = cases.kinematics_mismatch(flyer)
     if why is None:
         rebuilt = ReferenceScales.from_flyer(flyer)
@@ -1092,13 +1244,13 @@ def rebuild_trim(cases: CasesDocument, base_loads: np.ndarray) -> tuple[TrimResu
                 why = f"reference {k} = {a:.9g}, the cases {b:.9g}"
                 break
     if why is not None:
-        return None, f"model {ref_name!r} no longer gives the kinematics of the cases ({why}); trim not shown"
+        return None, f"model {plain(ref_name)} no longer gives the kinematics of the cases ({why}); trim not shown"
     W = flyer.weight
     residual = {"X": float(base_loads[0]), "Z": float(base_loads[1] + W), "M": float(base_loads[2])}
-    note = (f"kinematics trimmed by backend {tr_rec.get('backend')!r} ({tr_rec.get('iterations')} iterations); "
+    note = (f"kinematics trimmed by backend {plain(tr_rec.get('backend'))} ({tr_rec.get('iterations')} iterations); "
             "the residual shown is the external solver's at the base case")
     tr = TrimResult(flyer, controls, values, offsets, residual, np.asarray(base_loads, float), eff,
-                    int(tr_rec.get("iterations", 0)), 0, bool(tr_rec.get("converged", True)), 0.0, note)
+                    iterations, 0, bool(tr_rec.get("converged", True)), 0.0, note)
     return tr, note
 
 
@@ -1138,7 +1290,7 @@ def ingest(directory: str | Path, *, cycles: int = DEFAULT_CYCLES, tolerance: fl
     cases = backend.cases
     stray = stray_result_files(cases)
     if stray:
-        raise ResultFileError(f"case id {stray[0].stem!r} is not in {cases.path} (cases: "
+        raise ResultFileError(f"case id {plain(stray[0].stem)} is not in {cases.path} (cases: "
                               + ", ".join(c.id for c in cases.cases) + ")", file=stray[0])
     # every file is read and checked before anything is computed, in case order
     results = tuple(backend.result(c) for c in cases.cases)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ModelFileError
+from .errors import ModelFileError, plain
 
 _DEG = np.pi / 180.0
 
@@ -88,7 +88,7 @@ def airfoil_from_spec(spec, *, file: str | None = None, key: str = "airfoil") ->
                 _AZUMA_CD,
             )
         raise ModelFileError(
-            f"unknown airfoil {spec!r}; expected 'dickinson1999', 'azuma1985' or a table "
+            f"unknown airfoil {plain(spec)}; expected 'dickinson1999', 'azuma1985' or a table "
             "{alpha = [deg], cl = [...], cd = [...]}",
             file=file,
             key=key,
@@ -110,23 +110,23 @@ def airfoil_from_spec(spec, *, file: str | None = None, key: str = "airfoil") ->
                 isinstance(x, (int, float)) and not isinstance(x, bool) for x in v
             ):
                 raise ModelFileError(
-                    f"got {v!r}; expected a list of at least two numbers", file=file, key=f"{key}.{k}"
+                    f"got {plain(v)}; expected a list of at least two numbers", file=file, key=f"{key}.{k}"
                 )
             arr = np.asarray(v, dtype=float)
             if not np.all(np.isfinite(arr)):
-                raise ModelFileError(f"got {v!r}; expected finite numbers", file=file, key=f"{key}.{k}")
+                raise ModelFileError(f"got {plain(v)}; expected finite numbers", file=file, key=f"{key}.{k}")
             arrays[k] = arr
         if not (len(arrays["alpha"]) == len(arrays["cl"]) == len(arrays["cd"])):
             raise ModelFileError("alpha, cl and cd must have equal lengths", file=file, key=key)
         a = arrays["alpha"]
         if np.any(np.diff(a) <= 0) or a[0] < -90 or a[-1] > 90 or a[-1] <= 0:
             raise ModelFileError(
-                f"got alpha = {list(a)}; expected strictly increasing angles in [0, 90] deg (symmetric "
+                f"got alpha = {plain(a)}; expected strictly increasing angles in [0, 90] deg (symmetric "
                 "section) or, starting below 0, in [-90, 90] deg and reaching above 0 (cambered section, signed)",
                 file=file,
                 key=f"{key}.alpha",
             )
         return Airfoil("table", tuple(a * _DEG), tuple(arrays["cl"]), tuple(arrays["cd"]))
     raise ModelFileError(
-        f"got {spec!r}; expected an airfoil name or a table", file=file, key=key
+        f"got {plain(spec)}; expected an airfoil name or a table", file=file, key=key
     )

@@ -10,7 +10,7 @@ import re
 from dataclasses import dataclass, field, replace
 
 from .airfoils import Airfoil
-from .errors import ModelFileError
+from .errors import ModelFileError, plain
 from .kinematics import KINEMATIC_CONTROLS, FourierKinematics, ParametricKinematics
 from .planform import Planform
 
@@ -25,7 +25,7 @@ _CONTROL_RE = re.compile(r"^([a-z_]+)(?:\[(\d+)\])?$")
 
 def _positive(name: str, value: float, unit: str) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ModelFileError(f"got {value!r}; expected a positive finite number [{unit}]", key=name)
+        raise ModelFileError(f"got {plain(value)}; expected a positive finite number [{unit}]", key=name)
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ class WingPair:
         _positive("wings.length", self.length, "m")
         _positive("wings.mean_chord", self.mean_chord, "m")
         if len(self.root) != 3 or not all(math.isfinite(x) for x in self.root):
-            raise ModelFileError(f"got {self.root!r}; expected three finite numbers [m]", key="wings.root")
+            raise ModelFileError(f"got {plain(self.root)}; expected three finite numbers [m]", key="wings.root")
 
     @property
     def area(self) -> float:
@@ -182,7 +182,7 @@ def parse_control(control: str, n_pairs: int) -> tuple[str, tuple]:
     m = _CONTROL_RE.match(control) if isinstance(control, str) else None
     if not m or m.group(1) not in TRIM_CONTROLS:
         raise ModelFileError(
-            f"unknown trim control {control!r}; expected one of {list(TRIM_CONTROLS)}, optionally "
+            f"unknown trim control {plain(control)}; expected one of {list(TRIM_CONTROLS)}, optionally "
             "with a pair index as name[i]",
             key="trim.controls",
         )
@@ -194,7 +194,7 @@ def parse_control(control: str, n_pairs: int) -> tuple[str, tuple]:
     if idx is not None:
         i = int(idx)
         if i >= n_pairs:
-            raise ModelFileError(f"{control!r}: pair index {i} but the flyer has {n_pairs} pair{'s' if n_pairs != 1 else ''}", key="trim.controls")
+            raise ModelFileError(f"{plain(control)}: pair index {i} but the flyer has {n_pairs} pair{'s' if n_pairs != 1 else ''}", key="trim.controls")
         return name, (i,)
     if name == "phase":
         if n_pairs < 2:

@@ -69,9 +69,20 @@ def is_number(v) -> bool:
     return math.isfinite(v)
 
 
-def check_tree(data, file: str, *, multiline_keys=frozenset(_MULTILINE_KEYS)) -> None:
+def check_tree(data, file: str, *, multiline_keys=frozenset(_MULTILINE_KEYS), language: str = "TOML") -> None:
     """Check a parsed document before its keys are read: nesting at most :data:`MAX_DEPTH` levels,
-    integers within 64 bits, no control characters in strings or key names.
+    integers within 64 bits (TOML only), no control characters in strings or key names.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed document.
+    file : str
+        Labels the messages.
+    multiline_keys : set of str
+        Keys whose text may hold tabs and newlines.
+    language : str
+        ``"TOML"`` or ``"JSON"`` (JSON has no integer range of its own).
 
     Raises
     ------
@@ -84,7 +95,7 @@ def check_tree(data, file: str, *, multiline_keys=frozenset(_MULTILINE_KEYS)) ->
         path, v, depth = stack.pop()
         if depth > MAX_DEPTH:
             problems.append(ModelFileError(f"nested deeper than {MAX_DEPTH} levels of tables and arrays "
-                                           "(the format needs at most 8)", file=file, key=path or None))
+                                           "(the flapstab formats need at most 8)", file=file, key=path or None))
             continue
         if isinstance(v, dict):
             for k in reversed(list(v)):
@@ -100,7 +111,7 @@ def check_tree(data, file: str, *, multiline_keys=frozenset(_MULTILINE_KEYS)) ->
                 stack.append((f"{path}[{i}]", v[i], depth + 1))
         elif isinstance(v, bool):
             pass
-        elif isinstance(v, int) and not (_INT_MIN <= v <= _INT_MAX):
+        elif isinstance(v, int) and language == "TOML" and not (_INT_MIN <= v <= _INT_MAX):
             problems.append(ModelFileError(
                 f"got {plain(v)}: beyond the 64-bit integers TOML allows; write a float (e.g. 1e23)",
                 file=file, key=path or None))

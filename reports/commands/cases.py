@@ -65,7 +65,7 @@ def _summary(doc: dict, out: Path, filled: str | None, cycles: int) -> str:
 
 
 def run(args) -> int:
-    from derivatives.external import CASES_FILE, cases_document, fill_case_files
+    from derivatives.external import CASES_FILE, cases_document, fill_case_files, model_copy
     from derivatives.trim import trim
     from models.backends import get_backend
 
@@ -76,6 +76,8 @@ def run(args) -> int:
     from ..io import write_atomic
 
     flyer = load_model(args.model)
+    # the model file travels with the cases (ingest reads a model only from inside the directory)
+    copies = model_copy(args.model)
     trim_backend = backend_from_args(args, "--backend-for-trim")
     fill = get_backend(args.fill_with) if args.fill_with else None  # unknown name: exit 2 before any work
     with warnings.catch_warnings(record=True) as caught:
@@ -96,7 +98,7 @@ def run(args) -> int:
             raise ModelFileError(f"holds result files of earlier cases ({stale[0].name}, ...); they would be read "
                                  "with the new cases.json: use an empty directory, or --force", file=str(out))
     out.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
+    for name, text in {**copies, **files}.items():
         write_atomic(out / name, text)
     write_atomic(out / CASES_FILE, json.dumps(doc, indent=1, allow_nan=False) + "\n")  # last: marks the set complete
     sys.stdout.write(_summary(doc, out, fill.name if fill is not None else None, args.cycles))

@@ -186,12 +186,18 @@ def test_cases_refuses_stale_results(runs, tmp_path, capsys):
 
 
 def test_ingest_without_the_model_file(bee_text, write_model, tmp_path, capsys):
-    """The model file is gone when the results come back: derivatives and modes still, no trim, a note."""
+    """The model file travels with the cases (a copy in the directory): the original may be gone when the
+    results come back. Without the copy: derivatives and modes still, no trim, a note."""
     model = write_model(bee_text, "bee.toml")
     d = tmp_path / "bee_runs"
     assert main(["cases", str(model), "--out", str(d), "--fill-with", "quasi-steady", "--cycles", "2"]) == 0
+    assert json.loads((d / "cases.json").read_text())["model"]["reference"] == "model.toml"
+    assert (d / "model.toml").read_text() == bee_text
     model.unlink()
     capsys.readouterr()
+    assert main(["ingest", str(d)]) == 0
+    assert "Trim (hover" in capsys.readouterr().out
+    (d / "model.toml").unlink()
     assert main(["ingest", str(d)]) == 0
     out = capsys.readouterr().out
     assert "Natural modes" in out and "could not be loaded" in out and "Trim (hover" not in out
