@@ -47,8 +47,10 @@ def _plain(value, limit: int, depth: int) -> str:
         # size (bit_length bounds the digit count to within one)
         if abs(value) < 10 ** 20:
             return str(value)
-        digits = int(value.bit_length() * 0.30103) + 1
-        return f"{'-' if value < 0 else ''}an integer of about {digits} digits"
+        digits = int(value.bit_length() * 0.30102999566398) + 1  # exact, or one too many
+        if abs(value) < 10 ** (digits - 1):
+            digits -= 1
+        return f"{'-' if value < 0 else ''}an integer of {digits} digits"
     if isinstance(value, float):
         return repr(value)
     if isinstance(value, str):
