@@ -204,3 +204,152 @@ def test_ingest_without_the_model_file(bee_text, write_model, tmp_path, capsys):
     assert main(["ingest", str(d), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["trim"] is None and any("could not be loaded" in n for n in doc["ingest"]["notes"])
+
+
+# -- hostile cases directories: exit 2 naming the file (and key or line), nothing foreign read or echoed --
+
+def _ingest_error(capsys, d) -> str:
+    capsys.readouterr()
+    assert main(["ingest", str(d)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.startswith("flapstab: error: ") and len(err.strip().splitlines()) == 1
+    return err
+
+
+def _edit(d, fn):
+    doc = json.loads((d / "cases.json").read_text())
+    fn(doc)
+    (d / "cases.json").write_text(json.dumps(doc))
+
+
+def test_ingest_non_utf8_cases_json(copy, capsys):
+    p = copy / "cases.json"
+    p.write_bytes(p.read_text().replace("Model dragonfly", "Mod\u00e8le").encode("latin-1"))
+    err = _ingest_error(capsys, copy)
+    assert "cases.json" in err and "UTF-8" in err and "line " in err
+
+
+def test_ingest_deeply_nested_cases_json(copy, capsys):
+    p = copy / "cases.json"
+    p.write_text(p.read_text().rstrip()[:-1] + ', "x": ' + "[" * 100000 + "]" * 100000 + "}")
+    assert "nested too deeply" in _ingest_error(capsys, copy)
+    p.write_text(p.read_text().replace("[" * 100000 + "]" * 100000, "[" * 40 + "]" * 40))
+    assert "nested deeper than 32" in _ingest_error(capsys, copy)
+
+
+@pytest.mark.parametrize("digits", [400, 5000])
+def test_ingest_long_integers(copy, capsys, digits):
+    p = copy / "cases.json"
+    text = p.read_text()
+    line = text[: text.index('"step"')].count("\n") + 1
+    p.write_text(text.replace('"step": 0.01', '"step": ' + "1" * digits, 1))
+    err = _ingest_error(capsys, copy)
+    assert f"{digits} digits" in err and f"line {line}" in err and "1111" not in err
+
+
+@pytest.mark.parametrize("value", [5, ["dragonfly"], {"a": 1}])
+def test_ingest_model_reference_of_the_wrong_type(copy, capsys, value):
+    _edit(copy, lambda doc: doc["model"].__setitem__("reference", value))
+    assert "key 'model.reference'" in _ingest_error(capsys, copy)
+
+
+def _ingest_notes(capsys, d) -> list:
+    capsys.readouterr()
+    assert main(["ingest", str(d), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["trim"] is None  # derivatives and modes without the trim
+    return doc["ingest"]["notes"]
+
+
+def test_ingest_model_reference_binary_file(copy, capsys):
+    (copy / "bin.toml").write_bytes(bytes(range(256)) * 4)
+    _edit(copy, lambda doc: doc["model"].__setitem__("reference", "bin.toml"))
+    assert any("could not be loaded" in n and "UTF-8" in n for n in _ingest_notes(capsys, copy))
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs FIFOs")
+def test_ingest_model_reference_fifo(copy, capsys):
+    import os
+
+    os.mkfifo(copy / "pipe.toml")
+    _edit(copy, lambda doc: doc["model"].__setitem__("reference", "pipe.toml"))
+    assert any("FIFO" in n for n in _ingest_notes(capsys, copy))
+
+
+@pytest.mark.parametrize("ref", ["/etc/hostname", "../outside.toml"])
+def test_ingest_model_reference_outside_the_directory_not_read(copy, capsys, bee_text, ref):
+    (copy.parent / "outside.toml").write_text(bee_text.replace("mass = 175e-6", 'mass = "SECRET"'))
+    _edit(copy, lambda doc: doc["model"].__setitem__("reference", ref))
+    notes = _ingest_notes(capsys, copy)
+    assert any("outside the cases directory" in n and "not read" in n for n in notes)
+    assert not any("SECRET" in n for n in notes)
+
+
+def test_ingest_does_not_follow_a_result_link_out_of_the_directory(copy, capsys, tmp_path):
+    import os
+
+    foreign = tmp_path / "foreign.csv"
+    foreign.write_text("root:SECRET:0:0,x\n1,2\n")
+    (copy / "base.csv").unlink()
+    os.symlink(foreign, copy / "base.csv")
+    err = _ingest_error(capsys, copy)
+    assert "base.csv" in err and "outside the cases directory" in err and "SECRET" not in err
+
+
+def test_ingest_follows_a_link_inside_the_directory(copy, capsys):
+    import os
+
+    (copy / "base.csv").rename(copy / "base-data.csv.txt")
+    os.symlink("base-data.csv.txt", copy / "base.csv")
+    capsys.readouterr()
+    assert main(["ingest", str(copy)]) == 0
+
+
+def test_ingest_fifo_result_file_refused(copy, capsys):
+    import os
+
+    (copy / "base.csv").unlink()
+    os.mkfifo(copy / "base.csv")
+    assert "FIFO" in _ingest_error(capsys, copy)
+
+
+def test_ingest_limits_named(copy, capsys, monkeypatch):
+    import derivatives.external as ext
+
+    monkeypatch.setattr(ext, "MAX_RESULT_ROWS", 50)
+    err = _ingest_error(capsys, copy)
+    assert "at most 50 accepted" in err and "base.csv" in err
+    monkeypatch.setattr(ext, "MAX_RESULT_ROWS", 10**6)
+    monkeypatch.setattr(ext, "MAX_RESULT_BYTES", 1000)
+    assert "at most 1000 bytes" in _ingest_error(capsys, copy)
+    monkeypatch.setattr(ext, "MAX_CASES_BYTES", 1000)
+    assert "cases.json" in _ingest_error(capsys, copy)
+
+
+def test_ingest_case_count_limited(copy, capsys):
+    _edit(copy, lambda doc: doc.__setitem__("cases", doc["cases"] * 10))
+    assert "130 cases; at most 100" in _ingest_error(capsys, copy)
+
+
+def test_ingest_control_characters_refused(copy, capsys):
+    _edit(copy, lambda doc: doc["kinematics"]["pairs"][0].__setitem__("name", "\x1b[2J"))
+    err = _ingest_error(capsys, copy)
+    assert "\x1b" not in err and "kinematics.pairs[0].name" in err
+
+
+def test_ingest_result_header_not_echoed_raw(copy, capsys):
+    p = copy / "base.csv"
+    lines = p.read_text().splitlines()
+    header = next(i for i, s in enumerate(lines) if s.startswith("t,"))
+    lines[header] = lines[header] + ",\x1b[31m" + "y" * 500
+    p.write_text("\n".join(lines) + "\n")
+    err = _ingest_error(capsys, copy)
+    assert "\x1b" not in err and "y" * 200 not in err
+
+
+def test_cases_copies_the_model_file(bee_text, write_model, tmp_path):
+    model = write_model(bee_text, "bee.toml")
+    d = tmp_path / "runs"
+    assert main(["cases", str(model), "--out", str(d)]) == 0
+    assert (d / "model.toml").read_text() == bee_text
+    assert json.loads((d / "cases.json").read_text())["model"]["reference"] == "model.toml"
