@@ -601,6 +601,8 @@ def builtin_models() -> dict[str, Path]:
 
 def load_model(name_or_path: str | Path) -> Flyer:
     """Load a built-in model by name or a model file by path."""
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise ModelFileError(f"got {plain(name_or_path)}; expected a built-in model name or a model file path")
     p = builtin_path(str(name_or_path)) if isinstance(name_or_path, str) and "/" not in name_or_path and not str(name_or_path).endswith(".toml") else None
     key = str(name_or_path) if p is not None else Path(name_or_path).stem
     path = p or Path(name_or_path)
