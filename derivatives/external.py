@@ -601,6 +601,39 @@ def same_state(a: FlightState, b: FlightState, scales: ReferenceScales) -> bool:
     return bool(np.all(np.abs(va - vb) <= STATE_TOLERANCE) and np.all(np.abs(ra - rb) <= STATE_TOLERANCE))
 
 
+#: the recorded derived scales (m+, I_y+, g+, force and moment scales, weight) must agree with those
+#: computed from the recorded SI values within this fraction: far above JSON round-off, far below an edit
+DERIVED_TOLERANCE = 1e-9
+
+
+def _check_scales(scales: ReferenceScales, ref: dict, path: Path) -> None:
+    """The derived scales of ``scales`` are finite and positive and agree with those recorded in ``ref``
+    (a hand edit of one SI value leaves them inconsistent; extreme values overflow them)."""
+    derived = {"m_plus": "m_plus", "Iy_plus": "Iy_plus", "g_plus": "g_plus", "force_scale": "force",
+               "moment_scale": "moment"}
+    values = {}
+    for key, attr in derived.items():
+        try:
+            values[key] = float(getattr(scales, attr))
+        except (ZeroDivisionError, OverflowError):
+            values[key] = math.nan
+        if not (math.isfinite(values[key]) and values[key] > 0):
+            raise ResultFileError(f"the SI values give {key} = {plain(values[key])}; expected a finite positive "
+                                  "derived scale (are the values of [reference] in SI units?)", file=path,
+                                  key="reference")
+    try:
+        values["weight"] = scales.mass * scales.gravity
+    except OverflowError:  # pragma: no cover - float multiplication gives inf, not an error
+        values["weight"] = math.inf
+    for key, v in values.items():
+        rec = ref.get(key)
+        if rec is None:
+            continue
+        if not _finite(rec) or abs(float(rec) - v) > DERIVED_TOLERANCE * abs(v):
+            raise ResultFileError(f"got {plain(rec)}; the recorded SI values give {v:.10g} (the [reference] values "
+                                  "disagree: was one of them edited?)", file=path, key=f"reference.{key}")
+
+
 class _LongInteger(ValueError):
     """An integer literal of more than :data:`_MAX_INT_DIGITS` digits in cases.json."""
 
@@ -686,6 +719,7 @@ def read_cases(directory: str | Path) -> CasesDocument:
         if v <= 0:
             raise ResultFileError(f"got {plain(v)}; expected a positive number (SI)", file=path, key=f"reference.{k}")
     scales = ReferenceScales(**vals)
+    _check_scales(scales, ref, path)
     step = _require(data, "step", float, path, "")
     if not (0 < step < 1):
         raise ResultFileError(f"got {plain(step)}; expected a nondimensional step in (0, 1)", file=path, key="step")

@@ -353,3 +353,11 @@ def test_cases_copies_the_model_file(bee_text, write_model, tmp_path):
     assert main(["cases", str(model), "--out", str(d)]) == 0
     assert (d / "model.toml").read_text() == bee_text
     assert json.loads((d / "cases.json").read_text())["model"]["reference"] == "model.toml"
+
+
+@pytest.mark.parametrize("key,value", [("pitch_inertia", 1e300), ("air_density", 5e-324), ("m_plus", 20.0)])
+def test_ingest_reference_scales_consistent(copy, capsys, key, value):
+    """One edited SI value no longer matches the recorded nondimensional scales, and an extreme one
+    overflows them: both exit 2 naming the reference block, not a crash or an infinite result."""
+    _edit(copy, lambda doc: doc["reference"].__setitem__(key, value))
+    assert "key 'reference" in _ingest_error(capsys, copy)
