@@ -201,10 +201,13 @@ class _Reader:
         bad_lo = lo is not None and (v <= lo if lo_open else v < lo)
         bad_hi = hi is not None and (v >= hi if hi_open else v > hi)
         if bad_lo or bad_hi:
-            lb = "(" if lo_open else "["
-            rb = ")" if hi_open else "]"
-            rng = f"{lb}{'-inf' if lo is None else plain(float(lo))}, {'inf' if hi is None else plain(float(hi))}{rb}"
-            return self.fail(k, f"got {plain(v)}; expected a value in {rng} [{unit}]")
+            if lo is not None and hi is not None:
+                rng = f"in {'(' if lo_open else '['}{plain(float(lo))}, {plain(float(hi))}{')' if hi_open else ']'}"
+            elif lo is not None:  # a one-sided bound said as such ("in (0.0, inf]" reads like a value)
+                rng = f"{'>' if lo_open else '>='} {plain(float(lo))}"
+            else:
+                rng = f"{'<' if hi_open else '<='} {plain(float(hi))}"
+            return self.fail(k, f"got {plain(v)}; expected a value {rng} [{unit}]")
         return v
 
     def positive(self, k, unit, **kw):
