@@ -260,3 +260,8 @@ def test_table_through_the_cli_with_a_bom_and_control_characters(table_text, tmp
     p.write_text(table_text.replace('name = "test table"', 'name = "\\u001b]0;title\\u0007"'))
     err = _cli_error(capsys, p)
     assert "\x1b" not in err and "\x07" not in err and "key 'name'" in err
+
+
+def test_one_sided_bounds_are_not_written_as_intervals_to_inf(bee_text, write_model):
+    msg = str(_error(write_model(bee_text.replace("mass = 175e-6", "mass = -1.0"))))
+    assert "expected a value > 0.0 [kg]" in msg and "inf" not in msg
