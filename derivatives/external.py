@@ -97,10 +97,10 @@ class ResultFileError(ModelFileError):
     """A ``cases.json`` or result file is missing or malformed; names the file and, where it applies,
     the line."""
 
-    def __init__(self, message: str, *, file=None, line: int | None = None, key: str | None = None):
+    def __init__(self, message: str, *, file=None, line: int | None = None, key: str | None = None, problems=()):
         self.line = line
         where = f"line {line}: " if line is not None else ""
-        super().__init__(where + message, file=None if file is None else str(file), key=key)
+        super().__init__(where + message, file=None if file is None else str(file), key=key, problems=problems)
 
 
 class NotConvergedError(ResultFileError):
@@ -703,7 +703,10 @@ def read_cases(directory: str | Path) -> CasesDocument:
                               "document written by 'flapstab cases'", file=path) from None
     if not isinstance(data, dict):
         raise ResultFileError(f"expected a JSON object of format {CASES_FORMAT}", file=path)
-    check_tree(data, str(path), language="JSON")
+    try:
+        check_tree(data, str(path), language="JSON")
+    except ModelFileError as exc:
+        raise ResultFileError(exc.detail, file=path, key=exc.key, problems=exc.problems) from None
     fmt = data.get("format")
     if fmt != CASES_FORMAT:
         raise ResultFileError(f"got {plain(fmt)}; expected {CASES_FORMAT!r}", file=path, key="format")
