@@ -12,6 +12,7 @@ more with random seeds, and ``FLAPSTAB_FUZZ_EXAMPLES=N`` sets that number.
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import json
 import math
@@ -112,7 +113,7 @@ def _misspell(key: str, draw) -> str:
 @st.composite
 def mutated_document(draw, doc: dict):
     """``doc`` after one to three mutations: a key dropped or misspelt, a value replaced."""
-    doc = json.loads(json.dumps(doc))  # a deep copy
+    doc = copy.deepcopy(doc)
     for _ in range(draw(st.integers(1, 3))):
         paths = _paths(doc)
         if not paths:
@@ -130,7 +131,8 @@ def mutated_document(draw, doc: dict):
         elif op == "scale" and isinstance(value, (int, float)) and not isinstance(value, bool):
             parent[path[-1]] = value * draw(st.sampled_from(NUMBERS))
         else:
-            parent[path[-1]] = draw(st.sampled_from(ODD_VALUES + EXTREMES))
+            # a copy: a later mutation must not change the shared list of odd values
+            parent[path[-1]] = copy.deepcopy(draw(st.sampled_from(ODD_VALUES + EXTREMES)))
     return doc
 
 
