@@ -166,7 +166,9 @@ def table_contents():
                      corrupted_bytes(DERIVATIVE_TABLE.encode()))
 
 
-_NONFINITE_TEXT = re.compile(r"(?<![A-Za-z_])[-+]?(nan|inf|infinity)(?![A-Za-z_])", re.IGNORECASE)
+# a non-finite number in the text report; a note may quote a bad input value ("got nan", "(value inf)")
+_NONFINITE_TEXT = re.compile(r"(?<![A-Za-z_])(?<!got )(?<!got -)(?<!value )(?<!value -)[-+]?(nan|inf|infinity)"
+                             r"(?![A-Za-z_])", re.IGNORECASE)
 
 
 def run_cli(argv: list[str]) -> tuple[int, str, str]:
