@@ -194,6 +194,8 @@ def check_outcome(argv, rc, out, err, *, json_out: bool):
 
         json.loads(out, parse_constant=refuse)
     else:
+        # notes may quote the bad input that caused them (a model file's value, say): not a result
+        out = "\n".join(line for line in out.splitlines() if not line.lstrip().startswith("note:"))
         m = _NONFINITE_TEXT.search(out)
         assert m is None, f"non-finite number {m.group(0)!r} in the output; {where}\n{out[max(0, m.start() - 300):m.end() + 100]}"
 
