@@ -265,3 +265,12 @@ def test_table_through_the_cli_with_a_bom_and_control_characters(table_text, tmp
 def test_one_sided_bounds_are_not_written_as_intervals_to_inf(bee_text, write_model):
     msg = str(_error(write_model(bee_text.replace("mass = 175e-6", "mass = -1.0"))))
     assert "expected a value > 0.0 [kg]" in msg and "inf" not in msg
+
+
+def test_no_numpy_reprs_from_a_moved_control(bee):
+    """Trim moves controls by numpy floats; a control moved out of range says so plainly."""
+    import numpy as np
+
+    with pytest.raises(ModelFileError) as info:
+        bee.with_control("frequency", np.float64(-1000.0))
+    assert "got -845.0" in str(info.value) and "np." not in str(info.value)
