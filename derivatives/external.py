@@ -684,7 +684,7 @@ def read_cases(directory: str | Path) -> CasesDocument:
     directory = Path(directory)
     path = directory / CASES_FILE
     try:
-        text = read_directory_file(path, directory, MAX_CASES_BYTES, "cases.json document")
+        text = read_directory_file(path, directory, MAX_CASES_BYTES, "cases.json document", encoding="utf-8-sig")
     except FileNotFoundError:
         raise ResultFileError("no such file; write it with 'flapstab cases MODEL --out DIR'", file=path) from None
     except OSError as exc:

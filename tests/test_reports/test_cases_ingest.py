@@ -361,3 +361,10 @@ def test_ingest_reference_scales_consistent(copy, capsys, key, value):
     overflows them: both exit 2 naming the reference block, not a crash or an infinite result."""
     _edit(copy, lambda doc: doc["reference"].__setitem__(key, value))
     assert "key 'reference" in _ingest_error(capsys, copy)
+
+
+def test_ingest_accepts_a_byte_order_mark(copy, capsys):
+    p = copy / "cases.json"
+    p.write_bytes(b"\xef\xbb\xbf" + p.read_bytes())
+    capsys.readouterr()
+    assert main(["ingest", str(copy)]) == 0
