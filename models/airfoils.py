@@ -18,6 +18,9 @@ import numpy as np
 from .errors import ModelFileError, plain
 
 _DEG = np.pi / 180.0
+#: most points of a tabulated airfoil or planform (digitised curves use tens; the tables are
+#: interpolated at every blade element and time step)
+MAX_TABLE_POINTS = 1000
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,9 @@ def airfoil_from_spec(spec, *, file: str | None = None, key: str = "airfoil") ->
                 raise ModelFileError(
                     f"got {plain(v)}; expected a list of at least two numbers", file=file, key=f"{key}.{k}"
                 )
+            if len(v) > MAX_TABLE_POINTS:
+                raise ModelFileError(f"has {len(v)} values; at most {MAX_TABLE_POINTS} accepted", file=file,
+                                     key=f"{key}.{k}")
             arr = np.asarray(v, dtype=float)
             if not np.all(np.isfinite(arr)):
                 raise ModelFileError(f"got {plain(v)}; expected finite numbers", file=file, key=f"{key}.{k}")

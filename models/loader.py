@@ -14,7 +14,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from .airfoils import airfoil_from_spec
+from .airfoils import MAX_TABLE_POINTS, airfoil_from_spec
 from .errors import ModelFileError, plain
 from .flyer import DEFAULT_TRIM_CONTROLS, Body, Environment, Flyer, WingPair
 from .kinematics import FourierKinematics, FourierSeries, ParametricKinematics
@@ -37,8 +37,6 @@ _INT_MIN, _INT_MAX = -(2**63), 2**63 - 1
 #: most Fourier harmonics per series: every harmonic is evaluated at every sample time of every
 #: wingbeat (published fits use at most 3)
 MAX_HARMONICS = 64
-#: most points of a tabulated planform or airfoil (digitised curves use tens)
-MAX_TABLE_POINTS = 1000
 #: most wing pairs (insects have one or two; every pair costs a full load evaluation)
 MAX_WING_PAIRS = 16
 #: text fields whose value may span lines (tab and newline allowed); every other control character

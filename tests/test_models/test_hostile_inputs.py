@@ -274,3 +274,12 @@ def test_no_numpy_reprs_from_a_moved_control(bee):
     with pytest.raises(ModelFileError) as info:
         bee.with_control("frequency", np.float64(-1000.0))
     assert "got -845.0" in str(info.value) and "np." not in str(info.value)
+
+
+def test_table_lengths_bounded(bee_text, write_model):
+    n = 5000
+    alpha = ", ".join(str(90.0 * i / (n - 1)) for i in range(n))
+    ones = ", ".join(["1.0"] * n)
+    exc = _error(write_model(bee_text.replace(
+        'airfoil = "dickinson1999"', f"airfoil = {{ alpha = [{alpha}], cl = [{ones}], cd = [{ones}] }}")))
+    assert exc.key == "wings[0].airfoil.alpha" and "5000 values; at most 1000" in str(exc)
