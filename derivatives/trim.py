@@ -16,7 +16,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from models.backends import HOVER, Backend, FlightState, get_backend
 from models.errors import TrimError
@@ -219,6 +218,8 @@ def _least_squares(backend, flyer, controls, state, offsets, scale):
         if key not in memo:
             memo[key] = _residual(backend, flyer.with_controls(controls, x), state)
         return memo[key][0] / scale
+
+    from scipy.optimize import least_squares  # here, not at start-up: only this fallback needs scipy.optimize
 
     x_scale = np.array([0.1 * flyer.frequency if c == "frequency" else math.radians(10.0) for c in controls])
     step = np.array([_step(c, flyer) for c in controls])

@@ -1,22 +1,45 @@
 """The ``flapstab`` command line.
 
-Exit status: 0 success; 2 bad input (one message on stderr, no traceback); 3 the analysis failed.
+Exit status: 0 success; 2 bad input (one message on stderr, no traceback); 3 the analysis failed;
+4 (``sweep`` only) some points of a sweep failed, the others were analysed and the document lists
+every point; 130 interrupted (Ctrl-C); 143 terminated (SIGTERM). A command that fails writes no
+output file, and every output path is checked before the analysis starts.
+
+Only the chosen command's module and what it needs are imported (``flapstab --help`` imports no
+numerical package): the sub-commands' parsers are built when they are the command given.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import re
 import sys
-import warnings
+import time
 
-from models.backends import UnknownBackendError, available_backends, get_backend
-from models.errors import AnalysisError, BackendError, ModelFileError, TrimError
-from models.loader import builtin_models, load_model
+EXIT_OK, EXIT_INPUT, EXIT_FAILED, EXIT_SOME_FAILED = 0, 2, 3, 4
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM, as a shell reports them
 
-from .io import write_atomic
+#: the sub-commands in ``reports/commands`` with their one-line help, so that the top-level help
+#: lists them without importing them (a test checks this table against the modules)
+COMMAND_HELP = {
+    "cases": "write the perturbation cases for an external solver (cases.json)",
+    "control": "control derivatives, controllability, LQR and the pitch feedback of Sun & Wang (2007)",
+    "ingest": "derivatives and modes from an external solver's results (after 'flapstab cases')",
+    "report": "HTML and/or PDF stability report with mode plots",
+    "sensitivity": "why the flyer is unstable: knock-out, eigenvalue sensitivity, characteristic polynomial",
+    "sweep": "trim and analyse the flyer over a grid of its parameters (root locus)",
+    "validate": "run the validation cases against the source papers (000-004)",
+}
+BUILTIN_HELP = {"models": "list the built-in models with their sources", "trim": "trim the hover reference",
+                "analyze": "trim, derivatives and modes"}
+#: options of any command that name an output file: checked before the analysis runs
+OUTPUT_OPTIONS = ("output", "html", "pdf", "plot")
+#: seconds between two progress lines on a terminal (a fast analysis prints none)
+PROGRESS_INTERVAL = 0.5
 
-EXIT_OK, EXIT_INPUT, EXIT_FAILED = 0, 2, 3
+_EPILOG = ("exit status: 0 success; 2 bad input (one message naming the file, key and expected unit); "
+           "3 the analysis failed (trim did not converge, backend failed; for sweep: every point failed); "
+           "4 sweep only: some points failed (the document lists them); 130 interrupted; 143 terminated")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,25 +47,42 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"flapstab: error: {message}\n")
 
 
-def _parser() -> argparse.ArgumentParser:
+def _command_in(argv) -> str | None:
+    """The sub-command named in ``argv`` (the first word that is not an option), if any."""
+    for word in (sys.argv[1:] if argv is None else argv):
+        if not word.startswith("-"):
+            return word
+    return None
+
+
+def _parser(argv=None) -> argparse.ArgumentParser:
+    """The ``flapstab`` parser; only the sub-command named in ``argv`` gets its full parser (the
+    others are listed with their help line), so that no command pays for another's imports."""
     p = _Parser(prog="flapstab", description="Linear hover flight stability of flapping-wing flyers "
                 "(averaged model; 004). MODEL is a built-in name (see 'flapstab models') or a path to a "
-                "model file (flapstab-model/1) or a derivative table (flapstab-derivatives/1).")
+                "model file (flapstab-model/1) or a derivative table (flapstab-derivatives/1).", epilog=_EPILOG)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    sub.add_parser("models", help="list the built-in models with their sources")
-    for name, help_ in (("trim", "trim the hover reference"), ("analyze", "trim, derivatives and modes")):
-        s = sub.add_parser(name, help=help_)
-        s.add_argument("model", metavar="MODEL")
-        add_backend_option(s)
-        s.add_argument("--json", action="store_true", help="print the JSON document instead of the text report")
-        s.add_argument("--output", metavar="FILE", help="write the report to FILE (atomically) instead of stdout")
-    for mod in _extra_commands():
-        mod.add_parser(sub)
+    wanted = _command_in(argv)
+    for name, help_ in {**BUILTIN_HELP, **COMMAND_HELP}.items():
+        if name != wanted:
+            sub.add_parser(name, help=help_)
+        elif name in COMMAND_HELP:
+            _command_module(name).add_parser(sub)
+        elif name == "models":
+            sub.add_parser(name, help=help_)
+        else:
+            s = sub.add_parser(name, help=help_)
+            s.add_argument("model", metavar="MODEL")
+            add_backend_option(s)
+            s.add_argument("--json", action="store_true", help="print the JSON document instead of the text report")
+            s.add_argument("--output", metavar="FILE", help="write the report to FILE (atomically) instead of stdout")
     return p
 
 
 def add_backend_option(parser, flag: str = "--backend") -> None:
     """The ``--backend NAME`` and ``--backend-option KEY=VALUE`` options shared by the commands."""
+    from models.backends import available_backends
+
     from .argtypes import backend_option
 
     parser.add_argument(flag, default="quasi-steady", help="aerodynamic backend (default quasi-steady; "
@@ -91,6 +131,8 @@ def _check_backend_options(name: str, options: dict) -> dict:
 
 def backend_from_args(args, flag: str = "--backend"):
     """The backend instance the options of :func:`add_backend_option` name; a bad option is bad input."""
+    from models.backends import UnknownBackendError, get_backend
+
     dest = flag.lstrip("-").replace("-", "_")
     name, options = getattr(args, dest), dict(getattr(args, dest + "_options", []) or [])
     options = _check_backend_options(name, options)
@@ -106,14 +148,41 @@ class BackendOptionError(ValueError):
     """A ``--backend-option`` the backend's constructor refuses (exit status 2)."""
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that ``finally`` blocks (temporary files) run."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
+def _command_module(name: str):
+    import importlib
+
+    return importlib.import_module(f"{__package__}.commands.{name}")
+
+
 def _extra_commands():
     """Command modules in ``reports/commands``: each defines ``NAME``, ``add_parser(sub)`` and ``run(args)``."""
-    import importlib
     import pkgutil
 
     from . import commands
 
-    return [importlib.import_module(f"{commands.__name__}.{m.name}") for m in pkgutil.iter_modules(commands.__path__)]
+    return [_command_module(m.name) for m in pkgutil.iter_modules(commands.__path__)]
+
+
+_NUMPY_REPR = re.compile(r"\bnp\.(?:float|int|uint|complex|bool|str)_?\d*\(([^()]*)\)")
+
+
+def plain(text: str) -> str:
+    """``text`` with numpy scalar reprs (``np.float64(0.0)``, numpy >= 2) shown as plain numbers: a
+    message formatted with ``!r`` somewhere in the core must not show the user numpy's types."""
+    return _NUMPY_REPR.sub(r"\1", str(text))
+
+
+def warn(message: str) -> None:
+    """Print one warning line on stderr."""
+    print(f"flapstab: warning: {plain(message)}", file=sys.stderr)
 
 
 def with_warnings(fn, *args, **kwargs):
@@ -121,41 +190,135 @@ def with_warnings(fn, *args, **kwargs):
 
     Returns ``(result, messages)``.
     """
+    import warnings
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = fn(*args, **kwargs)
-    messages = [str(w.message) for w in caught]
-    for m in messages:
-        print(f"flapstab: warning: {m}", file=sys.stderr)
+    messages = []
+    for w in caught:
+        m = plain(str(w.message))
+        if m not in messages:
+            messages.append(m)
+            warn(m)
     return result, messages
+
+
+def result_warnings(result, caught=()) -> list:
+    """The warnings of an analysis: those raised while it ran (``caught``, already on stderr) and those
+    the reports derive from the result (e.g. a mode too fast for the averaged model), which are
+    printed on stderr here. Returns the whole list, as the ``warnings`` of the JSON documents."""
+    from .jsondoc import derived_warnings
+
+    out = list(caught)
+    for m in derived_warnings(result):
+        if m not in out:
+            out.append(m)
+            warn(m)
+    return out
+
+
+class ProgressBackend:
+    """A backend that reports each ``evaluate()`` call (count, states, elapsed time) on a terminal.
+
+    Wraps any backend (everything but ``evaluate`` is the wrapped backend's), so that a long analysis
+    (the uvlm backend takes minutes) shows it is working without the core printing. Nothing is
+    printed before :data:`PROGRESS_INTERVAL` seconds have passed, so a fast analysis prints nothing.
+    """
+
+    def __init__(self, backend, label: str, stream=None, interval: float | None = None):
+        self._backend, self._label = backend, label
+        self._stream = sys.stderr if stream is None else stream
+        self._interval = PROGRESS_INTERVAL if interval is None else interval
+        self._t0 = time.perf_counter()
+        self._last = None
+        self.calls = 0
+
+    @property
+    def name(self) -> str:
+        return self._backend.name
+
+    def __getattr__(self, attr):  # everything else (evaluations, options(), ...) is the backend's
+        return getattr(self._backend, attr)
+
+    def _say(self, text: str) -> None:
+        now = time.perf_counter()
+        if now - self._t0 < self._interval or (self._last is not None and now - self._last < self._interval):
+            return
+        self._last = now
+        self._stream.write(f"\r{self._label}: {text}, {now - self._t0:.1f} s elapsed\x1b[K")
+        self._stream.flush()
+
+    def evaluate(self, flyer, states):
+        self.calls += 1
+        n = len(states) if hasattr(states, "__len__") else "?"
+        self._say(f"backend {self.name} evaluation {self.calls} ({n} state{'s' if n != 1 else ''})")
+        return self._backend.evaluate(flyer, states)
+
+    def histories(self, *args, **kwargs):
+        self._say(f"backend {self.name} wingbeat histories")
+        return self._backend.histories(*args, **kwargs)
+
+    def finish(self) -> None:
+        """End the progress line (if one was printed)."""
+        if self._last is not None:
+            self._stream.write("\n")
+            self._stream.flush()
+            self._last = None
+
+
+def stderr_is_terminal() -> bool:
+    return bool(getattr(sys.stderr, "isatty", None)) and sys.stderr.isatty()
+
+
+def with_progress(backend, label: str, quiet: bool = False):
+    """``backend`` wrapped in a :class:`ProgressBackend` when stderr is a terminal and not ``quiet``
+    (JSON output, ``--quiet``); else ``backend`` itself."""
+    if quiet or not stderr_is_terminal():
+        return backend
+    return ProgressBackend(backend, label)
+
+
+def _finish(backend) -> None:
+    if isinstance(backend, ProgressBackend):
+        backend.finish()
 
 
 def emit(text: str, output: str | None) -> None:
     """Print ``text`` or write it atomically to ``output``."""
     if output:
+        from .io import write_atomic
+
         write_atomic(output, text)
     else:
         sys.stdout.write(text)
 
 
 def _cmd_models(args) -> int:
+    from models.errors import ModelFileError
+    from models.loader import builtin_models, load_model
+
     for name, path in builtin_models().items():
         try:
             f = load_model(name)
             src = " ".join(f.source.split())
             print(f"{name:<16s} {f.name}\n{'':16s} source: {src[:300]}{'...' if len(src) > 300 else ''}")
         except ModelFileError as exc:
-            print(f"{name:<16s} (invalid: {exc})")
+            print(f"{name:<16s} (invalid: {plain(exc)})")
     return EXIT_OK
 
 
 def _json_on_trim_failure(args, command: str, backend, fn, *a):
     """Run ``fn(*a)``; on a TrimError under ``--json`` also print the trim-failure document (the
     command still exits 3 with the message on stderr)."""
+    from models.errors import TrimError
+
     try:
         return fn(*a)
     except TrimError as exc:
         if getattr(args, "json", False):
+            import json
+
             from .jsondoc import trim_failure_document
 
             # on stdout only: an --output file is left as it was (nothing is written on failure)
@@ -164,48 +327,92 @@ def _json_on_trim_failure(args, command: str, backend, fn, *a):
 
 
 def _cmd_trim(args) -> int:
+    import json
+
     from derivatives.trim import trim
+    from models.loader import load_model
 
     from .jsondoc import trim_document
     from .text import trim_text
 
     flyer = load_model(args.model)
-    backend = backend_from_args(args)
-    tr, _ = _json_on_trim_failure(args, "trim", backend, with_warnings, trim, flyer, backend)
-    out = json.dumps(trim_document(tr, args.model, backend.name), indent=2) + "\n" if args.json else trim_text(tr, args.model, backend.name)
+    backend = with_progress(backend_from_args(args), "flapstab trim", quiet=args.json)
+    try:
+        tr, caught = _json_on_trim_failure(args, "trim", backend, with_warnings, trim, flyer, backend)
+    finally:
+        _finish(backend)
+    if args.json:
+        doc = trim_document(tr, args.model, backend.name)
+        doc["warnings"] = caught
+        out = json.dumps(doc, indent=2) + "\n"
+    else:
+        out = trim_text(tr, args.model, backend.name)
     emit(out, args.output)
     return EXIT_OK
 
 
 def _cmd_analyze(args) -> int:
+    import json
+
     from stability.analysis import analyze
 
     from .jsondoc import analysis_document
     from .text import analysis_text
 
-    backend = backend_from_args(args)
-    result, _ = _json_on_trim_failure(args, "analyze", backend, with_warnings, analyze, args.model, backend)
-    out = json.dumps(analysis_document(result), indent=2) + "\n" if args.json else analysis_text(result)
+    backend = with_progress(backend_from_args(args), "flapstab analyze", quiet=args.json)
+    try:
+        result, caught = _json_on_trim_failure(args, "analyze", backend, with_warnings, analyze, args.model, backend)
+    finally:
+        _finish(backend)
+    messages = result_warnings(result, caught)
+    out = json.dumps(analysis_document(result, warnings=messages), indent=2) + "\n" if args.json else analysis_text(result)
     emit(out, args.output)
     return EXIT_OK
 
 
-def main(argv=None) -> int:
-    """Entry point of the ``flapstab`` console script."""
-    args = _parser().parse_args(argv)
-    handlers = {"models": _cmd_models, "trim": _cmd_trim, "analyze": _cmd_analyze}
-    handlers.update({mod.NAME: mod.run for mod in _extra_commands()})
+def _run(args) -> int:
+    from models.backends import UnknownBackendError
+    from models.errors import AnalysisError, BackendError, ModelFileError, TrimError
+
+    from .io import OutputPathError, check_outputs
+
     try:
-        return handlers[args.command](args)
-    except (ModelFileError, UnknownBackendError, BackendOptionError) as exc:
-        print(f"flapstab: error: {exc}", file=sys.stderr)
+        check_outputs({"--" + k: getattr(args, k) for k in OUTPUT_OPTIONS if isinstance(getattr(args, k, None), str)})
+        handlers = {"models": _cmd_models, "trim": _cmd_trim, "analyze": _cmd_analyze}
+        handler = handlers.get(args.command) or _command_module(args.command).run
+        return handler(args)
+    except (ModelFileError, UnknownBackendError, BackendOptionError, OutputPathError) as exc:
+        print(f"flapstab: error: {plain(exc)}", file=sys.stderr)
         return EXIT_INPUT
     except (TrimError, BackendError, AnalysisError) as exc:
-        print(f"flapstab: analysis failed: {exc}", file=sys.stderr)
+        print(f"flapstab: analysis failed: {plain(exc)}", file=sys.stderr)
         return EXIT_FAILED
     except OSError as exc:
-        print(f"flapstab: error: {exc}", file=sys.stderr)
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"flapstab: error: {where}{plain(exc.strerror or exc)}", file=sys.stderr)
         return EXIT_INPUT
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``flapstab`` console script."""
+    import signal
+
+    try:  # SIGTERM becomes an exception, so that temporary files are removed on the way out
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (main() called from a thread): leave signals alone
+        previous = None
+    try:
+        args = _parser(argv).parse_args(argv)
+        return _run(args)
+    except KeyboardInterrupt:
+        print("\nflapstab: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _Terminated:
+        print("flapstab: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_TERMINATED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -126,8 +126,30 @@ def document_header(r: StabilityResult, fmt: str) -> dict:
             "backend_options": r.backend_options, "conventions": conventions(), "reference": r.reference.as_dict()}
 
 
-def analysis_document(r: StabilityResult) -> dict:
-    """``flapstab analyze --json`` (interfaces.md), plus ``cost`` and ``conventions``."""
+def mode_warning(m: Mode, criteria: dict) -> str | None:
+    """The warning for a mode too fast for the averaged model (None for a slow mode); the text report,
+    stderr and the documents' ``warnings`` all show this one sentence."""
+    if m.slow:
+        return None
+    return (f"{m.name} mode not slow against the wingbeat (|lambda+|/2pi = {m.slowness_ratio:.3g} > "
+            f"{criteria['slow_mode_ratio']}); the averaged model is questionable for this mode")
+
+
+def derived_warnings(r: StabilityResult) -> list[str]:
+    """Warnings the reports derive from an analysis result (not raised as Python warnings by the core)."""
+    return [w for w in (mode_warning(m, r.modal.criteria) for m in r.modes) if w]
+
+
+def analysis_document(r: StabilityResult, warnings: list | None = None) -> dict:
+    """``flapstab analyze --json`` (interfaces.md), plus ``cost``, ``conventions`` and ``warnings``.
+
+    Parameters
+    ----------
+    r : StabilityResult
+    warnings : list of str, optional
+        Every warning of the analysis (those raised while it ran and :func:`derived_warnings`), as
+        printed on stderr; default :func:`derived_warnings` only.
+    """
     der = r.derivatives
     doc = {
         **document_header(r, ANALYSIS_FORMAT),
@@ -145,6 +167,7 @@ def analysis_document(r: StabilityResult) -> dict:
         "modes": [_mode_doc(m) for m in r.modes],
         "criteria": r.modal.criteria,
         "cost": r.cost,
+        "warnings": list(derived_warnings(r) if warnings is None else warnings),
     }
     if r.trim is not None:
         tr = r.trim

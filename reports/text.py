@@ -10,7 +10,7 @@ from derivatives.estimator import COLS, ROWS, STEP_STUDY_WARNING
 from derivatives.trim import TrimResult
 from stability.analysis import StabilityResult
 
-from .jsondoc import conventions
+from .jsondoc import conventions, mode_warning
 
 _DIM_UNITS = {"u": "N s/m", "w": "N s/m", "q": "N s"}
 _DIM_UNITS_M = {"u": "N s", "w": "N s", "q": "N m s"}
@@ -116,8 +116,7 @@ def analysis_text(r: StabilityResult) -> str:
         else:
             lines.append("    eigenvector   (unit): " + ", ".join(f"{n} {complex(v):.3g}" for n, v in zip(("u+", "w+", "q+", "theta"), m.eigenvector)))
         if not m.slow:
-            lines.append(f"    WARNING: not slow against the wingbeat (|lambda+|/2pi = {m.slowness_ratio:.3g} > "
-                         f"{r.modal.criteria['slow_mode_ratio']}); the averaged model is questionable for this mode")
+            lines.append(f"    WARNING: {mode_warning(m, r.modal.criteria)}")
     if r.cost:
         lines += ["", "Cost: " + ", ".join(f"{k} {v['wall_s'] * 1e3:.1f} ms / {v['backend_evaluations']} evaluations"
                                           for k, v in r.cost.items())]
