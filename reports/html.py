@@ -21,7 +21,7 @@ import numpy as np
 from derivatives.estimator import COLS, ROWS, STEP_STUDY_WARNING
 from stability.analysis import StabilityResult
 
-from .jsondoc import conventions
+from .jsondoc import conventions, derived_warnings
 
 _DIM_UNITS = {"X": {"u": "N s/m", "w": "N s/m", "q": "N s"}, "Z": {"u": "N s/m", "w": "N s/m", "q": "N s"},
               "M": {"u": "N s", "w": "N s", "q": "N m s"}}
@@ -179,12 +179,10 @@ def summary_section(result: StabilityResult, notes=()) -> Section:
     rows += [("verdict", v), ("lead mode", lead)]
     if result.flyer is not None:
         rows.append(("wingbeat frequency", f"{result.flyer.frequency:.4g} Hz"))
-    for m in result.modes:
-        if not m.slow:
-            rows.append(("warning", f"{m.name}: not slow against the wingbeat (|λ+|/2π = {m.slowness_ratio:.3g}); "
-                                    "the averaged model is questionable for this mode"))
-    for note in notes:
-        rows.append(("warning", note))
+    # the same sentences as on stderr, in the text report and in the JSON documents' "warnings"
+    shown = derived_warnings(result)
+    shown += [n for n in notes if n not in shown]
+    rows += [("warning", w) for w in shown]
     conv = conventions()
     items = [Table("summary", "", ("item", "value"), tuple(rows)), mode_table(result),
              Table("conventions", "Frames, sign conventions and scales", ("item", "convention"),

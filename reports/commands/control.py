@@ -168,19 +168,30 @@ def control_text(result, ca) -> str:
 
 
 def run(args) -> int:
-    from reports.cli import backend_from_args
     from models.errors import ModelFileError
-    from models.flyer import TRIM_CONTROLS, parse_control
-    from reports.cli import emit
+    from reports.cli import backend_from_args, with_progress, with_warnings
     from stability.analysis import analyze
-    from stability.control_design import control_analysis
 
     if not args.inputs:
         raise ModelFileError("--inputs: expected one or more control names")
-    backend = backend_from_args(args)
-    from reports.cli import with_warnings
 
-    result, _ = with_warnings(analyze, args.model, backend)
+    backend = with_progress(backend_from_args(args), "flapstab control", quiet=args.json)
+    try:
+        return _run(args, backend, with_warnings(analyze, args.model, backend))
+    finally:
+        if hasattr(backend, "finish"):
+            backend.finish()
+
+
+def _run(args, backend, analysed) -> int:
+    """The checks and the control analysis once the analysis ran (the progress line still open)."""
+    from models.errors import ModelFileError
+    from models.flyer import TRIM_CONTROLS, parse_control
+    from reports.cli import emit, result_warnings
+    from stability.control_design import control_analysis
+
+    result, caught = analysed
+    messages = result_warnings(result, caught)
     if result.flyer is None:
         raise ModelFileError("control needs a flyer model (built-in name or model file); a derivative table "
                              "has no control derivatives", file=args.model)
@@ -198,6 +209,11 @@ def run(args) -> int:
         raise ModelFileError(f"got {args.r_weights}; expected 1 or {n} positive weights (one per input, per rad^2)",
                              key="--r-weights")
     ca = control_analysis(result, backend, tuple(args.inputs), q_weights=args.q_weights, r_weights=args.r_weights)
-    out = (json.dumps(control_document(result, ca), indent=2) + "\n") if args.json else control_text(result, ca)
+    if args.json:
+        doc = control_document(result, ca)
+        doc["warnings"] = messages  # as printed on stderr
+        out = json.dumps(doc, indent=2) + "\n"
+    else:
+        out = control_text(result, ca)
     emit(out, args.output)
     return 0

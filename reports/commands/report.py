@@ -10,7 +10,6 @@ Progress goes to stderr when stderr is a terminal, unless ``--quiet``.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from models.errors import BackendError
 
@@ -42,60 +41,48 @@ def _progress(quiet: bool):
     return say
 
 
-def _check_output(path: str) -> str | None:
-    """An error message when ``path`` cannot be written (checked before the analysis runs)."""
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        return f"{path}: is a directory; expected a file name"
-    if not parent.is_dir():
-        return f"{path}: folder {str(parent)!r} does not exist"
-    return None
-
-
 def run(args) -> int:
     """Analyse ``args.model`` and write the report files; returns the exit status."""
     from stability.analysis import analyze
 
     from ..html import build_report, html_document
-    from ..io import write_atomic
+    from ..io import write_all_atomic
     from ..pdf import pdf_bytes
 
     if not args.html and not args.pdf:
         print("flapstab: error: report needs an output: --html FILE and/or --pdf FILE", file=sys.stderr)
         return EXIT_INPUT
-    for path in (args.html, args.pdf):
-        msg = path and _check_output(path)
-        if msg:
-            print(f"flapstab: error: {msg}", file=sys.stderr)
-            return EXIT_INPUT
+    # the output paths (--html, --pdf) were checked by reports.cli before this runs: a bad one is
+    # refused before the analysis, and the two must differ
     say = _progress(args.quiet)
-    from ..cli import backend_from_args, with_warnings
+    from ..cli import backend_from_args, result_warnings, with_progress, with_warnings
 
-    backend = backend_from_args(args)
+    backend = with_progress(backend_from_args(args), "flapstab report", quiet=args.quiet)
     say(f"analysis of {args.model} with backend {backend.name} (trim, derivatives, modes)...")
-
-    result, notes = with_warnings(analyze, args.model, backend)
-    histories, note = None, ""
-    if result.flyer is not None:
-        say("wingbeat time histories...")
-        try:
-            histories = backend.histories(result.flyer)
-        except BackendError as exc:
-            note = f"No wingbeat plots: {exc}."
+    try:
+        result, notes = with_warnings(analyze, args.model, backend)
+        histories, note = None, ""
+        if result.flyer is not None:
+            say("wingbeat time histories...")
+            try:
+                histories = backend.histories(result.flyer)
+            except BackendError as exc:
+                note = f"No wingbeat plots: {exc}."
+    finally:
+        if hasattr(backend, "finish"):
+            backend.finish()
+    result_warnings(result, notes)  # the derived ones on stderr too (the report shows them all)
     report = build_report(result, histories, histories_note=note, notes=notes)
-    page = pdf = None
+    files = {}
     try:
         if args.html:
-            page = html_document(report, result, progress=say)
+            files[args.html] = html_document(report, result, progress=say)
         if args.pdf:
-            pdf = pdf_bytes(report, result, progress=say)
+            files[args.pdf] = pdf_bytes(report, result, progress=say)
     finally:
         report.close()
-    if page is not None:
-        write_atomic(args.html, page)
-        say(f"wrote {args.html}")
-    if pdf is not None:
-        write_atomic(args.pdf, pdf)
-        say(f"wrote {args.pdf}")
+    # both files or neither: every temporary file is complete before the first is renamed
+    write_all_atomic(files)
+    for path in files:
+        say(f"wrote {path}")
     return EXIT_OK

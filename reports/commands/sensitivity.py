@@ -187,10 +187,21 @@ def run(args) -> int:
     from stability.analysis import analyze
     from stability.sensitivity import analyze_sensitivity
 
-    from reports.cli import with_warnings
+    from reports.cli import result_warnings, with_progress, with_warnings
 
-    result, _ = with_warnings(analyze, args.model, backend_from_args(args))
+    backend = with_progress(backend_from_args(args), "flapstab sensitivity", quiet=args.json)
+    try:
+        result, caught = with_warnings(analyze, args.model, backend)
+    finally:
+        if hasattr(backend, "finish"):
+            backend.finish()
+    messages = result_warnings(result, caught)
     sa = analyze_sensitivity(result)
-    out = (json.dumps(sensitivity_document(result, sa), indent=2) + "\n") if args.json else sensitivity_text(result, sa)
+    if args.json:
+        doc = sensitivity_document(result, sa)
+        doc["warnings"] = messages  # as printed on stderr
+        out = json.dumps(doc, indent=2) + "\n"
+    else:
+        out = sensitivity_text(result, sa)
     emit(out, args.output)
     return 0
