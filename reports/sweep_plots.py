@@ -28,6 +28,48 @@ def _control_value(control: str, value: float) -> float:
     return float(value) if control == "frequency" else math.degrees(value)
 
 
+def axis_label(path: str) -> str:
+    """``path [unit]`` with the unit of that number in the model file (``body.mass [kg]``)."""
+    from stability.sweep import parameter_unit
+
+    unit = parameter_unit(path)
+    return f"{path} [{unit}]" if unit else f"{path} [unit unknown; as in the model file]"
+
+
+def _mode_of(point, z: complex) -> str | None:
+    """Name of the mode of ``point`` that has the eigenvalue ``z`` (nearest; with the sign of the
+    imaginary part for an oscillatory pair, whose two roots are two branches)."""
+    if point is None or not point.ok or not np.isfinite(z):
+        return None
+    best = min(((abs(complex(l) - z), m) for m in point.result.modes for l in m.eigenvalues), key=lambda c: c[0])
+    m = best[1]
+    if len(m.eigenvalues) == 2:
+        return f"{m.name} (Im {'>' if z.imag >= 0 else '<'} 0)"
+    return m.name
+
+
+def branch_names(points, branches) -> list[str]:
+    """One label per root-locus branch: the mode it belongs to at the first analysed point, and at the
+    last when the branch changes mode along the sweep (``stable oscillatory -> unstable oscillatory``).
+
+    Parameters
+    ----------
+    points : sequence of SweepPoint
+        The points of one root-locus line, in order.
+    branches : ndarray (n_points, 4) complex
+        Their tracked eigenvalues (``SweepResult.root_locus()``), NaN for failed points.
+    """
+    names = []
+    for k in range(branches.shape[1]):
+        good = [i for i in range(len(points)) if points[i].ok and np.isfinite(branches[i, k])]
+        if not good:
+            names.append(f"root {k + 1} (no analysed point)")
+            continue
+        first, last = _mode_of(points[good[0]], branches[good[0], k]), _mode_of(points[good[-1]], branches[good[-1], k])
+        names.append(first if first == last else f"{first} -> {last}")
+    return names
+
+
 def sweep_figure(sweep) -> Figure:
     """Root locus (eigenvalues in the complex plane as the last swept parameter moves), the growth
     rates ``Re(lambda)`` and the trim controls against that parameter.
@@ -41,19 +83,22 @@ def sweep_figure(sweep) -> Figure:
     ax_rl, ax_re, ax_tr = fig.subplots(1, 3)
     lines = sweep.root_locus()
     param = lines[0]["parameter"]
+    xlabel = axis_label(param)
     many = len(lines) > 1
+    n_line = len(lines[0]["values"])
     failed_labelled = False
     for li, line in enumerate(lines):
         x = np.asarray(line["values"], float)
         B = line["branches"]
         tag = (", ".join(f"{k} = {v:g}" for k, v in line["fixed"].items()) + ": ") if many else ""
+        names = branch_names(sweep.points[li * n_line:(li + 1) * n_line], B)
         for k in range(B.shape[1]):
             style = dict(color=COLORS[k % len(COLORS)], linestyle=LINESTYLES[li % len(LINESTYLES)],
                          marker=MARKERS[k % len(MARKERS)], markersize=3.5, linewidth=1.2)
             if many:
                 lab = tag.rstrip(": ") if k == 0 and li < 6 else None
             else:
-                lab = f"root {k + 1}"
+                lab = names[k]
             ax_rl.plot(B[:, k].real, B[:, k].imag, label=lab, **style)
             ax_re.plot(x, B[:, k].real, **style)
             good = np.flatnonzero(np.isfinite(B[:, k]))
@@ -69,10 +114,11 @@ def sweep_figure(sweep) -> Figure:
     ax_rl.axvline(0.0, color="#000000", linewidth=0.8)
     ax_rl.set_xlabel("Re λ+ [per wingbeat]")
     ax_rl.set_ylabel("Im λ+ [per wingbeat]")
-    ax_rl.set_title(f"root locus against {param}\n(labels: {param} at the first point)", fontsize=9)
+    ax_rl.set_title(f"root locus against {xlabel}\n(labels: {param} at the first point; branches named by mode)",
+                    fontsize=9)
     ax_rl.legend(fontsize=7, loc="best")
     ax_re.axhline(0.0, color="#000000", linewidth=0.8)
-    ax_re.set_xlabel(f"{param} [file units]")
+    ax_re.set_xlabel(xlabel)
     ax_re.set_ylabel("Re λ+ [per wingbeat] (> 0 grows)")
     ax_re.set_title("growth rates", fontsize=9)
     if ax_re.get_legend_handles_labels()[0]:
@@ -92,7 +138,7 @@ def sweep_figure(sweep) -> Figure:
             ax_tr.plot(x, y, color=COLORS[j % len(COLORS)], linestyle=LINESTYLES[li % len(LINESTYLES)],
                        marker=MARKERS[j % len(MARKERS)], markersize=3.5, linewidth=1.2,
                        label=c if li == 0 else None)
-    ax_tr.set_xlabel(f"{param} [file units]")
+    ax_tr.set_xlabel(xlabel)
     ax_tr.set_ylabel("trimmed control [deg; Hz for frequency]")
     ax_tr.set_title("trim controls", fontsize=9)
     if controls:
@@ -102,8 +148,8 @@ def sweep_figure(sweep) -> Figure:
     return fig
 
 
-def write_sweep_figure(sweep, path: str | Path) -> None:
-    """Draw :func:`sweep_figure` and write it atomically as SVG or PDF (by the file's extension).
+def sweep_figure_bytes(sweep, path: str | Path) -> bytes:
+    """:func:`sweep_figure` as SVG or PDF bytes, by the extension of ``path``.
 
     Raises
     ------
@@ -118,4 +164,15 @@ def write_sweep_figure(sweep, path: str | Path) -> None:
     buf = io.BytesIO()
     meta = {"Creator": "flapstab"} if fmt == "pdf" else {"Creator": "flapstab", "Date": None}
     fig.savefig(buf, format=fmt, metadata=meta)
-    write_atomic(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def write_sweep_figure(sweep, path: str | Path) -> None:
+    """Draw :func:`sweep_figure` and write it atomically as SVG or PDF (by the file's extension).
+
+    Raises
+    ------
+    ValueError
+        For an extension other than ``.svg`` or ``.pdf``.
+    """
+    write_atomic(path, sweep_figure_bytes(sweep, path))

@@ -36,6 +36,24 @@ from .analysis import StabilityResult, analyze
 from .sensitivity import track_eigenvalues
 
 EXECUTORS = ("serial", "process", "dask")
+#: default bound on the number of points of a sweep (``max_points``): every point is a trim and an
+#: analysis (about 0.3 s with the quasi-steady backend, minutes with uvlm) and the grid is built and
+#: validated in memory before the first runs, so a mistyped N must not start days of work or exhaust
+#: memory; a larger sweep is allowed deliberately with ``max_points`` (``--max-points``)
+MAX_POINTS = 10_000
+#: units of the numbers a sweep can address, by the last key of the path, as the model loader reads
+#: them (models/loader.py; docs/model-format.md): SI, angles in degrees. Fourier coefficients
+#: (``fourier.<angle>.mean/cos[i]/sin[i]``) are angles.
+PARAMETER_UNITS = {
+    "mass": "kg", "pitch_inertia": "kg m^2", "body_angle": "deg",
+    "air_density": "kg m^-3", "gravity": "m s^-2",
+    "length": "m", "mean_chord": "m", "root": "m", "r2": "r2/R", "interference": "-",
+    "frequency": "Hz", "stroke_plane_angle": "deg", "phase": "deg", "stroke_amplitude": "deg",
+    "mean_stroke_angle": "deg", "aoa_downstroke": "deg", "aoa_upstroke": "deg",
+    "rotation_duration": "fraction of period", "rotation_timing": "fraction of period",
+    "triangular_sharpness": "-", "acceleration_duration": "fraction of period",
+    "mean": "deg", "cos": "deg", "sin": "deg", "harmonics": "deg",
+}
 _SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)((?:\[\d+\])*)$")
 _INDEX = re.compile(r"\[(\d+)\]")
 
@@ -65,6 +83,28 @@ class SweepAxis:
             raise SweepSpecError("no values to sweep", key=self.path)
 
 
+def parameter_unit(path: str) -> str | None:
+    """The unit of the number at ``path`` in the model file (``"kg"`` for ``body.mass``, ``"deg"`` for
+    ``wings[1].kinematics.phase``), or None for a key of unknown unit."""
+    segs = parse_path(path)
+    key = segs[-1][0]
+    if key in ("r", "chord") and len(segs) > 1 and segs[-2][0] == "planform":
+        return "r/R" if key == "r" else "chord/mean_chord"
+    return PARAMETER_UNITS.get(key)
+
+
+def _check_count(n: int, max_points: int, what: str, key: str) -> None:
+    if n > max_points:
+        raise SweepSpecError(f"{what} has {n} points, more than the limit of {max_points}; give fewer points, or "
+                             "raise the limit deliberately (--max-points N on the command line, max_points=N in run_sweep)",
+                             key=key)
+
+
+def grid_size(axes) -> int:
+    """Number of points of the grid of ``axes`` (the product of the axes' lengths)."""
+    return math.prod(len(a.values) for a in axes)
+
+
 def parse_path(path: str) -> tuple:
     """Split ``a.b[1].c[0]`` into ``(("a", ()), ("b", (1,)), ("c", (0,)))``.
 
@@ -85,8 +125,14 @@ def parse_path(path: str) -> tuple:
     return tuple(out)
 
 
-def parse_setting(text: str) -> SweepAxis:
-    """``PATH=START:STOP:N`` (N evenly spaced values, both ends included), ``PATH=V1,V2,...`` or ``PATH=V``."""
+def parse_setting(text: str, max_points: int = MAX_POINTS) -> SweepAxis:
+    """``PATH=START:STOP:N`` (N evenly spaced values, both ends included), ``PATH=V1,V2,...`` or ``PATH=V``.
+
+    Raises
+    ------
+    SweepSpecError
+        A malformed setting, or more than ``max_points`` values (checked before they are made).
+    """
     if "=" not in text:
         raise SweepSpecError(f"got {text!r}; expected PATH=START:STOP:N (e.g. wings[1].kinematics.phase=0:180:7)")
     path, spec = (s.strip() for s in text.split("=", 1))
@@ -115,8 +161,10 @@ def parse_setting(text: str) -> SweepAxis:
             raise SweepSpecError(f"N = {n} in {text!r}; expected a whole number of points >= 1", key=path)
         if n == 1 and start != stop:
             raise SweepSpecError(f"N = 1 in {text!r} needs START = STOP", key=path)
+        _check_count(n, max_points, f"--set {text!r}", path)
         values = tuple(float(v) for v in np.linspace(start, stop, n))
     else:
+        _check_count(spec.count(",") + 1, max_points, f"--set {text!r}", path)
         values = tuple(num(s) for s in spec.split(",") if s.strip())
     return SweepAxis(path, values)
 
@@ -316,8 +364,15 @@ def analyse_point(task: dict) -> SweepPoint:
         try:
             kw = {} if task.get("step") is None else {"step": task["step"]}
             result = analyze(flyer, be, **kw)
-        except (TrimError, BackendError, AnalysisError) as exc:
+        except (TrimError, BackendError, AnalysisError, ModelFileError) as exc:
             return SweepPoint(task["index"], task["parameters"], None, str(exc), type(exc).__name__,
+                              tuple(str(w.message) for w in caught))
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            # a point at an extreme of the grid can break a computation that a model file at sane values
+            # never reaches (a division by zero, an overflow); it is that point's failure, recorded with
+            # its type, and the other points still run
+            return SweepPoint(task["index"], task["parameters"], None,
+                              f"the computation failed at this point: {exc}", type(exc).__name__,
                               tuple(str(w.message) for w in caught))
     return SweepPoint(task["index"], task["parameters"], result, None, None, tuple(str(w.message) for w in caught))
 
@@ -325,7 +380,7 @@ def analyse_point(task: dict) -> SweepPoint:
 def run_sweep(model, axes, backend="quasi-steady", *, backend_options: dict | None = None,
               executor: str | None = None, workers: int | None = None, scheduler: str | None = None,
               client=None, step: float | None = None,
-              progress: Callable[[int, int], None] | None = None) -> SweepResult:
+              progress: Callable[[int, int], None] | None = None, max_points: int = MAX_POINTS) -> SweepResult:
     """Trim and analyse every point of the grid of ``axes``.
 
     Parameters
@@ -350,11 +405,14 @@ def run_sweep(model, axes, backend="quasi-steady", *, backend_options: dict | No
         Nondimensional step of the derivative estimator.
     progress : callable, optional
         ``progress(done, total)`` after every finished point (called in this process).
+    max_points : int
+        Largest number of grid points accepted (default :data:`MAX_POINTS`).
 
     Raises
     ------
     SweepSpecError
-        Bad axes (see :func:`grid`).
+        Bad axes (see :func:`grid`), or a grid of more than ``max_points`` points (checked before the
+        grid is built).
     ModuleNotFoundError
         ``executor="dask"`` without the ``distributed`` package.
     """
@@ -368,6 +426,8 @@ def run_sweep(model, axes, backend="quasi-steady", *, backend_options: dict | No
         raise SweepSpecError(f"unknown executor {executor!r}; expected one of {list(EXECUTORS)}")
     if workers is not None and workers < 1:
         raise SweepSpecError(f"workers = {workers}; expected a whole number >= 1")
+    _check_count(grid_size(axes), max_points, "the grid of " + " x ".join(a.path for a in axes),
+                 ", ".join(a.path for a in axes))
     data, file, key = _model_source(model)
     pts = grid(data, axes, file=file, key=key)
     backend_name = backend if isinstance(backend, str) else backend.name

@@ -16,16 +16,20 @@ SWEEP_FORMAT = "flapstab-sweep/1"
 
 
 def add_parser(subparsers) -> None:
+    from reports.argtypes import integer
     from reports.cli import add_backend_option
-    from stability.sweep import EXECUTORS
+    from stability.sweep import EXECUTORS, MAX_POINTS
 
     p = subparsers.add_parser(
         NAME, help="trim and analyse the flyer over a grid of its parameters (root locus)",
         description="Set numbers of the model file over a grid and trim and analyse every point. PATH addresses "
         "a number of the model file as parsed from TOML, in the file's units (SI, angles in degrees), e.g. "
         "body.mass, wings[1].kinematics.phase, wings[0].root[0], environment.air_density. Values: START:STOP:N "
-        "(N points, both ends included) or V1,V2,... Several --set make a grid (first slowest). A point that "
-        "fails to trim is reported and the sweep goes on.")
+        "(N points, both ends included) or V1,V2,... Several --set make a grid (first slowest), of at most "
+        f"--max-points points (default {MAX_POINTS}). A point that fails (trim, backend, or a computation at an "
+        "extreme value) is recorded as failed in the report and the document, and the sweep goes on. Exit status: "
+        "0 every point analysed; 4 some points failed (the others are reported, a summary line goes to stderr); "
+        "3 every point failed; 2 bad input.")
     p.add_argument("model", metavar="MODEL", help="built-in name or model file (flapstab-model/1)")
     p.add_argument("--set", dest="settings", action="append", required=True, metavar="PATH=START:STOP:N",
                    help="a swept number of the model file (repeat for a grid)")
@@ -40,6 +44,9 @@ def add_parser(subparsers) -> None:
                    help="serial (default), process (local processes) or dask (an existing Dask cluster; optional "
                    "extra flapstab[distributed])")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--max-points", type=integer(1, "number of points"), default=MAX_POINTS, metavar="N",
+                   help=f"largest grid accepted (default {MAX_POINTS}: a mistyped N is refused before anything "
+                   "is allocated or run); raise it deliberately for a larger sweep")
 
 
 def _pair(z) -> list | None:
@@ -53,9 +60,15 @@ def point_document(point) -> dict:
     """One point of the ``flapstab-sweep/1`` document (modes and trim as in ``analyze --json``)."""
     from reports.jsondoc import analysis_document
 
+    from reports.cli import plain
+    from reports.jsondoc import derived_warnings
+
+    warnings = [plain(w) for w in point.warnings]
+    if point.ok:
+        warnings += [w for w in derived_warnings(point.result) if w not in warnings]
     d = {"index": point.index, "parameters": dict(point.parameters),
-         "status": "analysed" if point.ok else "failed", "error": point.error, "error_type": point.error_type,
-         "warnings": list(point.warnings)}
+         "status": "analysed" if point.ok else "failed", "error": None if point.error is None else plain(point.error),
+         "error_type": point.error_type, "warnings": warnings}
     if point.ok:
         a = analysis_document(point.result)
         d.update({"trim": a["trim"], "reference": a["reference"], "stable": a["stable"],
@@ -70,6 +83,7 @@ def point_document(point) -> dict:
 def sweep_document(sweep) -> dict:
     """The ``flapstab-sweep/1`` document."""
     from reports.jsondoc import conventions
+    from stability.sweep import parameter_unit
 
     locus = []
     for line in sweep.root_locus():
@@ -82,8 +96,9 @@ def sweep_document(sweep) -> dict:
         "model": sweep.model,
         "backend": sweep.backend,
         "conventions": conventions(),
-        "parameters": [{"path": a.path, "values": list(a.values)} for a in sweep.axes],
-        "parameter_units": "the model file's units (SI; angles in degrees)",
+        "parameters": [{"path": a.path, "values": list(a.values), "unit": parameter_unit(a.path)} for a in sweep.axes],
+        "parameter_units": "the model file's units (SI; angles in degrees); each parameter's 'unit' names it "
+                           "(null for a key of unknown unit)",
         "grid_order": "first parameter slowest",
         "executor": sweep.executor,
         "workers": sweep.workers,
@@ -103,6 +118,8 @@ def _ctrl(c: str, v: float) -> str:
 
 def sweep_text(sweep) -> str:
     """Text table of ``flapstab sweep``: one line per point."""
+    from reports.cli import plain
+
     paths = [a.path for a in sweep.axes]
     controls = next((p.result.trim.controls for p in sweep.points if p.ok), ())
     n_ok = sum(p.ok for p in sweep.points)
@@ -116,7 +133,7 @@ def sweep_text(sweep) -> str:
     for p in sweep.points:
         vals = " ".join(f"{p.parameters[k]:24.6g}" for k in paths)
         if not p.ok:
-            lines.append(f"  {vals} FAILED ({p.error_type}): {p.error}")
+            lines.append(f"  {vals} FAILED ({p.error_type}): {plain(p.error)}")
             continue
         r = p.result
         tr = " ".join(f"{_ctrl(c, v):>18s}" for c, v in zip(r.trim.controls, r.trim.values))
@@ -126,12 +143,24 @@ def sweep_text(sweep) -> str:
     return "\n".join(lines) + "\n"
 
 
+def exit_status(sweep) -> int:
+    """0 every point analysed, 4 (``EXIT_SOME_FAILED``) some failed, 3 (``EXIT_FAILED``) all failed."""
+    from reports.cli import EXIT_FAILED, EXIT_OK, EXIT_SOME_FAILED
+
+    n_failed = len(sweep.failed)
+    if n_failed == 0:
+        return EXIT_OK
+    return EXIT_FAILED if n_failed == len(sweep.points) else EXIT_SOME_FAILED
+
+
 def run(args) -> int:
+    import time
+
     from models.errors import ModelFileError
-    from reports.cli import EXIT_INPUT, backend_from_args, emit
+    from reports.cli import EXIT_INPUT, backend_from_args, plain, stderr_is_terminal, warn
     from stability.sweep import parse_setting, run_sweep
 
-    axes = [parse_setting(s) for s in args.settings]
+    axes = [parse_setting(s, args.max_points) for s in args.settings]
     if args.workers is not None and args.workers < 1:
         raise ModelFileError(f"got {args.workers}; expected a whole number of worker processes >= 1", key="--workers")
     if args.executor == "dask" and not args.scheduler:
@@ -140,30 +169,44 @@ def run(args) -> int:
     if args.plot and not args.plot.lower().endswith((".svg", ".pdf")):
         raise ModelFileError(f"got {args.plot!r}; expected a .svg or .pdf file name", key="--plot")
     backend_from_args(args)  # a bad --backend-option is bad input before any point runs
-    tty = sys.stderr.isatty()
+    tty = stderr_is_terminal()
+    t0 = time.perf_counter()
 
     def progress(done, total):
         if tty:
-            sys.stderr.write(f"\rflapstab sweep: {done}/{total} points")
+            sys.stderr.write(f"\rflapstab sweep: {done}/{total} points, {time.perf_counter() - t0:.1f} s elapsed\x1b[K")
             if done == total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
     try:
         sweep = run_sweep(args.model, axes, args.backend, backend_options=dict(args.backend_options),
-                          executor=args.executor, workers=args.workers,
-                          scheduler=args.scheduler, progress=progress)
+                          executor=args.executor, workers=args.workers, scheduler=args.scheduler,
+                          progress=progress, max_points=args.max_points)
     except ModuleNotFoundError as exc:
         print(f"flapstab: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     for p in sweep.points:
         for w in p.warnings:
-            print(f"flapstab: warning: point {p.index} ({', '.join(f'{k} = {v:g}' for k, v in p.parameters.items())}): {w}",
-                  file=sys.stderr)
+            warn(f"point {p.index} ({', '.join(f'{k} = {v:g}' for k, v in p.parameters.items())}): {w}")
     out = (json.dumps(sweep_document(sweep), indent=2) + "\n") if args.json else sweep_text(sweep)
+    files = {}
     if args.plot:
-        from reports.sweep_plots import write_sweep_figure
+        from reports.sweep_plots import sweep_figure_bytes
 
-        write_sweep_figure(sweep, args.plot)
-    emit(out, args.output)
-    return 0
+        files[args.plot] = sweep_figure_bytes(sweep, args.plot)
+    status = exit_status(sweep)
+    if args.output:
+        files[args.output] = out
+    else:
+        sys.stdout.write(out)
+    if files:
+        from reports.io import write_all_atomic
+
+        write_all_atomic(files)
+    if status != 0:
+        n_failed = len(sweep.failed)
+        first = sweep.failed[0]
+        print(f"flapstab: sweep: {n_failed} of {len(sweep.points)} points failed (first: point {first.index}, "
+              f"{first.error_type}: {plain(first.error)})", file=sys.stderr)
+    return status
