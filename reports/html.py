@@ -373,7 +373,11 @@ def build_report(result: StabilityResult, histories=None, *, histories_note: str
         "initial-responses", f"Free responses of the linear system dx/dt+ = A x (python-control initial_response) to "
         f"a disturbance u+(0) = {plots.DISTURBANCE_U:g} (left) and θ(0) = {math.degrees(plots.DISTURBANCE_THETA):g}° "
         "(right); the responses scale linearly with the disturbance. Dotted verticals mark multiples of the time to "
-        "double of the fastest-growing mode (or the time to half of the slowest-decaying one when all decay).",
+        "double of the fastest-growing mode (or the time to half of the slowest-decaying one when all decay). The "
+        f"linear model holds for small motions only: where |θ| exceeds {math.degrees(plots.LINEAR_THETA_LIMIT):g}° or "
+        f"|u+| or |w+| exceeds {plots.LINEAR_VELOCITY_LIMIT:g} (small-angle terms 1-3 % off, velocities well beyond "
+        "the derivatives' steps) the curve is an extrapolation: a solid vertical marks that time and the rest is "
+        "shaded.",
         lambda fig=None: plots.initial_response_figure(result.A, result.modal, fig), H["initial_response"])]))
     # results first (verdict, roots, modes, responses), then what they rest on
     sections += ([wb] if wb is not None else []) + [der, matrix_section(result), inputs_section(result)]

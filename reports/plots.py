@@ -65,6 +65,12 @@ PAGE_HEIGHT = 11.69
 #: size of the initial disturbances of the linear responses (the system is linear: responses scale)
 DISTURBANCE_U = 0.1  # u+ = 0.1, a 10 % gust of the reference velocity U
 DISTURBANCE_THETA = math.radians(5.0)  # 5 deg nose-up
+#: where a linear response stops describing the flyer: the equations are linearised about hover
+#: (004, eq. 1) with sin theta ~ theta and cos theta ~ 1 (1.2 % and 3.4 % off at 15 deg), and the
+#: derivatives are slopes at u+ = w+ = 0 estimated with steps of a few per cent; beyond |theta| = 15 deg
+#: or a velocity of 30 % of the reference U the response is an extrapolation, and the figure says so
+LINEAR_THETA_LIMIT = math.radians(15.0)
+LINEAR_VELOCITY_LIMIT = 0.3  # |u+| or |w+|
 #: sample counts of the linear-system time histories (smooth curves for periods >= a few wingbeats)
 N_RESPONSE = 600
 N_MODAL = 400
@@ -461,6 +467,21 @@ def initial_responses(A: np.ndarray, t: np.ndarray, x0s) -> list[np.ndarray]:
     return [np.asarray(control.initial_response(sys, t, np.asarray(x0, dtype=float)).states) for x0 in x0s]
 
 
+def linear_range_exit(t: np.ndarray, x: np.ndarray) -> tuple[float | None, str]:
+    """First time at which the response ``x`` (4, N) leaves the range the linear model is valid in
+    (:data:`LINEAR_THETA_LIMIT`, :data:`LINEAR_VELOCITY_LIMIT`), and which limit it crosses; ``(None,
+    "")`` when it stays inside."""
+    limits = ((3, LINEAR_THETA_LIMIT, f"|θ| > {math.degrees(LINEAR_THETA_LIMIT):g}°"),
+              (0, LINEAR_VELOCITY_LIMIT, f"|u+| > {LINEAR_VELOCITY_LIMIT:g}"),
+              (1, LINEAR_VELOCITY_LIMIT, f"|w+| > {LINEAR_VELOCITY_LIMIT:g}"))
+    best, why = None, ""
+    for k, lim, text in limits:
+        out = np.flatnonzero(np.abs(x[k]) > lim)
+        if out.size and (best is None or t[out[0]] < best):
+            best, why = float(t[out[0]]), text
+    return best, why
+
+
 def response_duration(modal) -> tuple[float, object | None]:
     """Wingbeats to show the responses and the mode whose doubling (or halving) time is marked.
 
@@ -503,12 +524,21 @@ def initial_response_figure(A: np.ndarray, modal, fig=None):
     with style():
         fig = _figure(fig, "initial_response")
         axes = fig.subplots(4, 2, sharex=True, gridspec_kw={"hspace": 0.12, "wspace": 0.3,
-                                                            **margins(fig, top=1.35, left=1.0, bottom=0.5)})
+                                                            **margins(fig, top=1.6, left=1.0, bottom=0.5)})
+        left = False
         for j, (x, title) in enumerate(zip(resp, titles)):
+            t_out, why = linear_range_exit(t, x)
+            if t_out is not None:
+                left = True
+                title = f"{title}\nlinear range left at t+ = {t_out:.3g} ({why})"
             for k in range(4):
                 a = axes[k, j]
                 a.plot(t, x[k], color=COLORS[k], linestyle=LINESTYLES[k], gid=f"response-{j}-{STATE_LABELS[k]}")
                 a.axhline(0.0, color="black", linewidth=0.5)
+                if t_out is not None:
+                    # beyond this time the linear response is an extrapolation: shaded, with a solid edge
+                    a.axvspan(t_out, T, color="#bbbbbb", alpha=0.35, linewidth=0, gid=f"beyond-linear-{j}-{k}")
+                    a.axvline(t_out, color="#D55E00", linewidth=1.0, gid=f"linear-exit-{j}-{k}")
                 for i, tm in enumerate(marks):
                     a.axvline(tm, color="#444444", linestyle=(0, (1, 2)), linewidth=1.0,
                               gid=f"mark-{j}-{k}-{i}")
@@ -521,8 +551,12 @@ def initial_response_figure(A: np.ndarray, modal, fig=None):
             for i, tm in enumerate(marks):
                 axes[-1, j].annotate(f"{i + 1}×", (tm, 0.0), xycoords=("data", "axes fraction"), xytext=(2, 2),
                                      textcoords="offset points", fontsize=7, color="#444444")
+        notes = [f"dotted verticals: 1, 2, 3... × the {mark_label}."] if mark_label else []
+        if left:
+            notes.append(f"Shaded: beyond the linear range (|θ| > {math.degrees(LINEAR_THETA_LIMIT):g}° or |u+|, |w+| > "
+                         f"{LINEAR_VELOCITY_LIMIT:g}), an extrapolation.")
         fig.suptitle("Initial-condition responses of the linear system (python-control)"
-                     + ("\n" + textwrap.fill(f"dotted verticals: 1, 2, 3... × the {mark_label}", 80) if mark_label else ""))
+                     + ("\n" + textwrap.fill(" ".join(notes), 100) if notes else ""))
     return fig
 
 
