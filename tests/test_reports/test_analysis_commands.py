@@ -101,8 +101,10 @@ def test_sweep_grid_with_a_failing_point_text_and_pdf(capsys, tmp_path):
     fig = tmp_path / "sweep.pdf"
     rc = main(["sweep", "dragonfly", "--set", "body.mass=8.691e-4,1.0", "--set", "wings[0].root[0]=0.0107,0.012",
                "--plot", str(fig)])
-    out = capsys.readouterr().out
-    assert rc == 0
+    cap = capsys.readouterr()
+    out = cap.out
+    assert rc == 4  # some points failed, the others analysed: the document is complete
+    assert "2 of 4 points failed" in cap.err
     assert out.count("FAILED (TrimError)") == 2 and "4 points, 2 analysed, 2 failed" in out
     assert fig.read_bytes().startswith(b"%PDF")
 

@@ -1,0 +1,352 @@
+"""The command line's contract: outputs checked before any work, nothing written by a failing command,
+signals, plain messages, warnings on stderr and in the documents, progress, bounded sweeps, and the
+imports of each command's path."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reports import cli
+from reports.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _python(code: str, *args, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run ``code`` in a fresh interpreter from the repository root (this checkout's packages first)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code), *args], capture_output=True, text=True,
+                          cwd=ROOT, env=env, timeout=timeout)
+
+
+# ------------------------------------------------------------------------------------- imports
+
+HEAVY = ("scipy", "matplotlib", "sympy", "control")
+
+
+def _imported_after(argv: list) -> set:
+    code = f"""
+    import sys
+    from reports.cli import main
+    try:
+        main({argv!r})
+    except SystemExit:
+        pass
+    print(" ".join(sorted(m for m in sys.modules)))
+    """
+    r = _python(code)
+    assert r.returncode == 0, r.stderr
+    return set(r.stdout.strip().splitlines()[-1].split())
+
+
+def test_help_imports_no_numerical_package():
+    mods = _imported_after(["--help"])
+    assert "reports.cli" in mods  # the check ran
+    loaded = {m.split(".")[0] for m in mods}
+    assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
+
+
+def test_analyze_imports_neither_plotting_nor_the_optimiser():
+    # the trim's Newton iteration converges for the dragonfly: scipy.optimize (the fallback) and the
+    # plotting and symbolic packages (other commands) are not needed
+    mods = _imported_after(["analyze", "dragonfly", "--json"])
+    assert "stability.analysis" in mods
+    assert "scipy.optimize" not in mods
+    assert not {m.split(".")[0] for m in mods} & {"matplotlib", "sympy", "control"}
+
+
+def test_command_table_matches_the_command_modules():
+    """The top-level help lists the commands without importing them; the table must name every module
+    with the help line its parser registers."""
+    import argparse
+
+    p = argparse.ArgumentParser()
+    sub = p.add_subparsers()
+    mods = cli._extra_commands()
+    for m in mods:
+        m.add_parser(sub)
+    registered = {a.dest: a.help for a in sub._choices_actions}
+    assert registered == cli.COMMAND_HELP
+    assert {m.NAME for m in mods} == set(cli.COMMAND_HELP)
+
+
+def test_every_command_still_parses_its_own_options(capsys):
+    for name in cli.COMMAND_HELP:
+        with pytest.raises(SystemExit) as exc:
+            main([name, "--help"])
+        assert exc.value.code == 0
+        assert f"usage: flapstab {name}" in capsys.readouterr().out
+
+
+# ----------------------------------------------------------------------------------- outputs
+
+def _not_called(*a, **k):
+    raise AssertionError("the analysis ran although an output path is bad")
+
+
+def test_report_with_one_bad_output_writes_nothing_and_runs_nothing(tmp_path, capsys, monkeypatch):
+    import stability.analysis
+
+    monkeypatch.setattr(stability.analysis, "analyze", _not_called)
+    (tmp_path / "plain-file").write_text("x")
+    html, pdf = tmp_path / "a.html", tmp_path / "plain-file" / "b.pdf"  # a folder that is a file
+    assert main(["report", "dragonfly", "--html", str(html), "--pdf", str(pdf)]) == 2
+    err = capsys.readouterr().err
+    assert str(pdf) in err and "not a folder" in err and err.count("\n") == 1
+    assert not html.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["plain-file"]
+    missing = tmp_path / "no-such-folder" / "b.pdf"
+    assert main(["report", "dragonfly", "--html", str(html), "--pdf", str(missing)]) == 2
+    assert "does not exist" in capsys.readouterr().err and not html.exists()
+
+
+def test_same_file_for_two_outputs_is_refused(tmp_path, capsys, monkeypatch):
+    import stability.analysis
+
+    monkeypatch.setattr(stability.analysis, "analyze", _not_called)
+    x = tmp_path / "x"
+    assert main(["report", "dragonfly", "--html", str(x), "--pdf", str(tmp_path / "." / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "--html" in err and "--pdf" in err and not x.exists()
+    assert main(["sweep", "dragonfly", "--set", "body.mass=1e-3", "--output", str(tmp_path / "s.pdf"),
+                 "--plot", str(tmp_path / "s.pdf")]) == 2
+    assert "--output" in capsys.readouterr().err
+
+
+def test_output_that_is_a_directory_names_the_users_path(tmp_path, capsys, monkeypatch):
+    import stability.analysis
+
+    monkeypatch.setattr(stability.analysis, "analyze", _not_called)
+    assert main(["analyze", "dragonfly", "--output", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert str(tmp_path) in err and "directory" in err and ".tmp" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_both_reports_or_neither(tmp_path):
+    """write_all_atomic: when one file cannot be written, the other is not replaced either."""
+    from reports.io import OutputPathError, write_all_atomic
+
+    a = tmp_path / "a.html"
+    a.write_text("old")
+    (tmp_path / "f").write_text("")
+    with pytest.raises(OutputPathError) as exc:
+        write_all_atomic({a: "new", tmp_path / "f" / "b.pdf": b"%PDF"})
+    assert "b.pdf" in str(exc.value) and ".tmp" not in str(exc.value)
+    assert a.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["a.html", "f"]
+    write_all_atomic({a: "new", tmp_path / "b.pdf": b"%PDF"})
+    assert a.read_text() == "new" and (tmp_path / "b.pdf").read_bytes() == b"%PDF"
+
+
+# ---------------------------------------------------------------------------------- messages
+
+def test_numpy_reprs_are_shown_as_plain_numbers(capsys, monkeypatch):
+    import models.loader
+    from models.errors import ModelFileError
+
+    def load(name):
+        raise ModelFileError(f"got {np.float64(0.0)!r}; expected a positive number [kg] (range "
+                             f"{(np.float64(1e-6), np.int64(3))!r})", file="m.toml", key="body.mass")
+
+    monkeypatch.setattr(models.loader, "load_model", load)
+    assert main(["trim", "m.toml"]) == 2
+    err = capsys.readouterr().err
+    assert "np." not in err and "got 0.0;" in err and "(1e-06, 3)" in err
+
+
+def test_plain_keeps_other_text():
+    assert cli.plain("np.float64(1.5) and np.int32(-2), npx.float64(3) np.array([1])") == \
+        "1.5 and -2, npx.float64(3) np.array([1])"
+
+
+FAST_MODE_TABLE = """
+format = "flapstab-derivatives/1"
+name = "table with a fast pitch mode"
+source = "values chosen for the test: strong pitch damping makes one root fast against the wingbeat"
+[reference]
+m_plus = 10.98
+Iy_plus = 4.18
+g_plus = 0.1315
+wingbeat_frequency = 36.0
+[derivatives]
+X_u = -1.2
+X_w = 0.05
+X_q = -0.1
+Z_u = -0.03
+Z_w = -1.1
+Z_q = 0.02
+M_u = 1.9
+M_w = -0.2
+M_q = -40.0
+"""
+
+
+def test_a_warning_in_the_text_report_reaches_stderr_and_the_json(write_model, capsys):
+    path = write_model(FAST_MODE_TABLE, "fast.toml")
+    # M_q+ / Iy+ = -9.6 per wingbeat: |lambda+| / 2 pi ~ 1.5, far above the 0.1 of a slow mode
+    assert main(["analyze", str(path)]) == 0
+    cap = capsys.readouterr()
+    text_warnings = [ln.split("WARNING: ", 1)[1] for ln in cap.out.splitlines() if "WARNING: " in ln]
+    assert text_warnings and all("not slow against the wingbeat" in w for w in text_warnings)
+    err = [ln.split("flapstab: warning: ", 1)[1] for ln in cap.err.splitlines()]
+    assert err == text_warnings
+    assert main(["analyze", str(path), "--json"]) == 0
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert doc["warnings"] == text_warnings
+    assert [ln.split("flapstab: warning: ", 1)[1] for ln in cap.err.splitlines()] == text_warnings
+
+
+def test_a_quiet_analysis_has_an_empty_warnings_list(capsys):
+    assert main(["analyze", "dragonfly", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["warnings"] == [] and cap.err == ""
+
+
+# ----------------------------------------------------------------------------------- signals
+
+_SIGNAL_IN_ANALYSIS = """
+import os, signal, sys
+import stability.analysis
+from reports.cli import main
+
+def analyze(*a, **k):
+    os.kill(os.getpid(), signal.{sig})
+    raise AssertionError("the signal did not stop the analysis")
+
+stability.analysis.analyze = analyze
+sys.exit(main(["analyze", "dragonfly"]))
+"""
+
+
+def test_ctrl_c_exits_130_with_one_line():
+    r = _python(_SIGNAL_IN_ANALYSIS.format(sig="SIGINT"))
+    assert r.returncode == 130, r.stderr
+    assert "Traceback" not in r.stderr and r.stderr.strip() == "flapstab: interrupted"
+
+
+def test_sigterm_during_a_write_leaves_no_temporary_file(tmp_path):
+    code = """
+    import os, signal, sys
+    import reports.io
+    from reports.cli import main
+
+    real_fsync = os.fsync
+
+    def fsync(fd):  # the signal arrives while the temporary file is being written
+        os.kill(os.getpid(), signal.SIGTERM)
+        real_fsync(fd)
+
+    reports.io.os.fsync = fsync
+    sys.exit(main(["analyze", "dragonfly", "--output", sys.argv[1]]))
+    """
+    out = tmp_path / "x.html"
+    r = _python(code, str(out))
+    assert r.returncode == 143, r.stderr
+    assert "Traceback" not in r.stderr and r.stderr.strip() == "flapstab: terminated (SIGTERM)"
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------- progress
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_on_a_terminal_counts_backend_evaluations(capsys, monkeypatch):
+    monkeypatch.setattr(cli, "PROGRESS_INTERVAL", 0.0)
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    assert main(["trim", "dragonfly"]) == 0
+    shown = term.getvalue()
+    lines = [ln for ln in shown.split("\r") if ln]
+    assert lines and all(ln.startswith("flapstab trim: backend quasi-steady evaluation ") for ln in lines)
+    numbers = [int(ln.split("evaluation ")[1].split()[0]) for ln in lines]
+    assert numbers == list(range(1, len(numbers) + 1)) and len(numbers) > 3
+    assert shown.endswith("\n") and "elapsed" in lines[-1]
+    assert "Trim converged" in capsys.readouterr().out  # the report itself is unchanged on stdout
+
+
+def test_no_progress_with_json_or_when_piped(capsys, monkeypatch):
+    monkeypatch.setattr(cli, "PROGRESS_INTERVAL", 0.0)
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    assert main(["analyze", "dragonfly", "--json"]) == 0
+    assert term.getvalue() == ""
+    monkeypatch.setattr(sys, "stderr", io.StringIO())  # not a terminal
+    assert main(["analyze", "dragonfly"]) == 0
+    assert sys.stderr.getvalue() == ""
+
+
+def test_progress_backend_is_the_backend_for_the_core():
+    from models.backends import Backend, get_backend
+
+    be = get_backend("quasi-steady")
+    proxy = cli.ProgressBackend(be, "x", stream=_Terminal(), interval=0.0)
+    assert isinstance(proxy, Backend) and get_backend(proxy) is proxy
+    assert proxy.name == be.name and proxy.options() == be.options()
+
+
+# ------------------------------------------------------------------------------------ sweeps
+
+def test_sweep_with_a_failing_point_goes_on_and_exits_4(capsys):
+    # a wing 1e-300 m long breaks the trim's force check (a division by zero); the default wing works
+    rc = main(["sweep", "dragonfly", "--set", "wings[0].length=1e-300,0.05", "--json"])
+    cap = capsys.readouterr()
+    assert rc == 4, cap.err
+    doc = json.loads(cap.out)
+    assert doc["summary"] == {"points": 2, "analysed": 1, "failed": 1}
+    bad, good = doc["points"]
+    assert bad["status"] == "failed" and bad["error"] and bad["error_type"] and bad["modes"] == []
+    assert good["status"] == "analysed" and good["trim"]["converged"]
+    assert "Traceback" not in cap.err and "1 of 2 points failed" in cap.err
+
+
+def test_sweep_where_every_point_fails_exits_3(capsys):
+    rc = main(["sweep", "dragonfly", "--set", "body.mass=1e-300,2e-300"])
+    cap = capsys.readouterr()
+    assert rc == 3 and "2 of 2 points failed" in cap.err
+    assert cap.out.count("FAILED") == 2
+
+
+def test_sweep_size_is_bounded_before_anything_is_allocated(capsys, monkeypatch):
+    import numpy
+
+    def linspace(*a, **k):
+        raise AssertionError("values were made before the size was checked")
+
+    monkeypatch.setattr(numpy, "linspace", linspace)
+    assert main(["sweep", "dragonfly", "--set", "body.mass=1e-4:2e-4:10000000000000"]) == 2
+    err = capsys.readouterr().err
+    assert "10000000000000 points" in err and "10000" in err and "--max-points" in err and err.count("\n") == 1
+
+
+def test_sweep_grid_size_is_bounded_and_the_bound_can_be_raised(capsys, monkeypatch):
+    import stability.sweep as S
+
+    # two axes of 200 values: each is fine, the 40000-point grid is not
+    assert main(["sweep", "dragonfly", "--set", "body.mass=1e-4:2e-4:200",
+                 "--set", "wings[0].length=0.04:0.06:200"]) == 2
+    err = capsys.readouterr().err
+    assert "40000 points" in err and "--max-points" in err
+
+    def reached(*a, **k):  # past the size check: stop here rather than run 40000 points
+        raise S.SweepSpecError("size accepted")
+
+    monkeypatch.setattr(S, "_model_source", reached)
+    assert main(["sweep", "dragonfly", "--set", "body.mass=1e-4:2e-4:200", "--set", "wings[0].length=0.04:0.06:200",
+                 "--max-points", "40000"]) == 2
+    assert "size accepted" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse: one line, exit 2
+        main(["sweep", "dragonfly", "--set", "body.mass=1e-3", "--max-points", "0"])
+    assert exc.value.code == 2 and "--max-points" in capsys.readouterr().err
