@@ -350,3 +350,21 @@ def test_sweep_grid_size_is_bounded_and_the_bound_can_be_raised(capsys, monkeypa
     with pytest.raises(SystemExit) as exc:  # argparse: one line, exit 2
         main(["sweep", "dragonfly", "--set", "body.mass=1e-3", "--max-points", "0"])
     assert exc.value.code == 2 and "--max-points" in capsys.readouterr().err
+
+
+def test_sweep_figure_axes_in_the_parameters_unit_and_branches_named_by_mode():
+    from reports.sweep_plots import sweep_figure
+    from stability.sweep import SweepAxis, run_sweep
+
+    sw = run_sweep("dragonfly", [SweepAxis("body.mass", (8.0e-4, 8.691e-4, 9.4e-4))])
+    fig = sweep_figure(sw)
+    ax_rl, ax_re, ax_tr = fig.axes[:3]
+    assert ax_re.get_xlabel() == "body.mass [kg]" and ax_tr.get_xlabel() == "body.mass [kg]"
+    assert "file units" not in " ".join(a.get_xlabel() for a in fig.axes)
+    labels = [t.get_text() for t in ax_rl.get_legend().get_texts()]
+    assert not any(lab.startswith("root ") for lab in labels)
+    names = {m.name for m in sw.points[0].result.modes}
+    # every branch is one root of a named mode; a pair's two roots are told apart by the sign of Im
+    assert {lab.split(" (Im")[0] for lab in labels} == names and len(labels) == 4
+    osc = [lab for lab in labels if "(Im" in lab]
+    assert sorted(osc) == sorted(f"{n} (Im {s} 0)" for n in names if "oscillatory" in n for s in "<>")

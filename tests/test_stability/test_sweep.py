@@ -169,3 +169,68 @@ def test_dask_without_scheduler_is_bad_input():
     pytest.importorskip("distributed")
     with pytest.raises(SweepSpecError, match="scheduler"):
         run_sweep("dragonfly", [SweepAxis("body.mass", (1e-3,))], executor="dask")
+
+
+def test_an_unexpected_failure_of_one_point_is_recorded(monkeypatch, dragonfly_data):
+    """A computation that breaks at one point (here a division by zero raised by a stand-in analysis)
+    fails that point only; the others are analysed."""
+    import stability.sweep as S
+
+    real = S.analyze
+
+    def analyze(flyer, backend, **kw):
+        if flyer.body.mass > 1e-3:
+            raise ZeroDivisionError("float division by zero")
+        return real(flyer, backend, **kw)
+
+    monkeypatch.setattr(S, "analyze", analyze)
+    sw = run_sweep("dragonfly", [SweepAxis("body.mass", (8.691e-4, 2e-3))])
+    assert [p.ok for p in sw.points] == [True, False]
+    assert sw.points[1].error_type == "ZeroDivisionError" and "division by zero" in sw.points[1].error
+    assert sw.failed == [sw.points[1]]
+
+
+def test_a_degenerate_wing_fails_its_point_not_the_sweep():
+    sw = run_sweep("dragonfly", [SweepAxis("wings[0].length", (1e-300, 0.05))])
+    assert [p.ok for p in sw.points] == [False, True]
+    assert sw.points[0].error and sw.points[0].error_type
+
+
+def test_number_of_points_is_bounded_before_values_are_made(monkeypatch):
+    from stability.sweep import MAX_POINTS
+
+    monkeypatch.setattr(np, "linspace", lambda *a, **k: pytest.fail("values made before the size check"))
+    with pytest.raises(SweepSpecError, match=f"limit of {MAX_POINTS}"):
+        parse_setting(f"body.mass=1e-4:2e-4:{MAX_POINTS + 1}")
+    with pytest.raises(SweepSpecError, match="limit of 3"):
+        parse_setting("body.mass=1,2,3,4", max_points=3)
+    monkeypatch.undo()
+    assert len(parse_setting(f"body.mass=1e-4:2e-4:{MAX_POINTS + 1}", max_points=MAX_POINTS + 1).values) == MAX_POINTS + 1
+    axes = [SweepAxis("body.mass", (1e-3, 2e-3, 3e-3)), SweepAxis("wings[0].length", (0.04, 0.05))]
+    with pytest.raises(SweepSpecError, match="6 points, more than the limit of 5"):
+        run_sweep("dragonfly", axes, max_points=5)
+
+
+@pytest.mark.parametrize("path", [
+    "body.mass", "body.pitch_inertia", "body.body_angle", "environment.air_density", "environment.gravity",
+    "wings[0].length", "wings[0].mean_chord", "wings[0].kinematics.frequency", "wings[1].kinematics.phase",
+    "wings[0].kinematics.stroke_plane_angle", "wings[0].kinematics.stroke_amplitude",
+    "wings[0].kinematics.aoa_downstroke", "wings[0].kinematics.rotation_duration",
+])
+def test_parameter_unit_is_the_unit_the_loader_reads(dragonfly_data, path):
+    """The unit a sweep's figure and document give a parameter is the one the loader names when the
+    number is wrong (models/loader.py), so the two cannot disagree."""
+    from stability.sweep import parameter_unit
+
+    unit = parameter_unit(path)
+    assert unit
+    d = set_path(dragonfly_data, path, 1.0)
+    node = d
+    for key, idx in parse_path(path)[:-1]:
+        node = node[key]
+        for i in idx:
+            node = node[i]
+    node[parse_path(path)[-1][0]] = "not a number"
+    with pytest.raises(ModelFileError) as exc:
+        flyer_from_dict(d)
+    assert f"[{unit}]" in str(exc.value)
