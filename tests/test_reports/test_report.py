@@ -412,3 +412,34 @@ def test_svg_is_inline_ready():
     ids_a = set(re.findall(r'id="([^"]+)"', a))
     assert ids_a and all(i.startswith("one-") for i in ids_a)
     assert not ids_a & set(re.findall(r'id="([^"]+)"', b))
+
+
+@pytest.mark.parametrize("growth", [LAM.real, -abs(LAM.real)])
+def test_initial_responses_mark_where_the_linear_range_ends(growth):
+    """The figure marks the first time a response leaves |theta| <= 15 deg, |u+|, |w+| <= 0.3 (computed
+    here from the modal solution), shades the rest, and says so; a response that stays inside has no
+    mark."""
+    top = complex(growth, LAM.imag)
+    v = np.array([V_OSC[0], V_OSC[1], top, 1.0])  # q+ = lambda+ theta: the kinematic row of A holds
+    V = np.column_stack([v, np.conj(v), *V_REAL])
+    lam = np.array([top, np.conj(top), *REAL_ROOTS])
+    A = (V @ np.diag(lam) @ np.linalg.inv(V)).real
+    assert np.allclose(A[3], [0, 0, 1, 0], atol=1e-12)
+    modal = analyze_modes(A, frequency=36.0)
+    fig = plots.initial_response_figure(A, modal)
+    lines = _lines(fig)
+    for j, x0 in enumerate(([plots.DISTURBANCE_U, 0, 0, 0], [0, 0, 0, plots.DISTURBANCE_THETA])):
+        t = lines[f"response-{j}-u+"].get_xdata()
+        ref = (V @ (np.exp(np.outer(lam, t)) * np.linalg.solve(V, x0)[:, None])).real
+        outside = (np.abs(ref[3]) > math.radians(15.0)) | (np.abs(ref[0]) > 0.3) | (np.abs(ref[1]) > 0.3)
+        marks = [lines[f"linear-exit-{j}-{k}"] for k in range(4) if f"linear-exit-{j}-{k}" in lines]
+        if outside.any():
+            t_exit = t[np.argmax(outside)]
+            assert len(marks) == 4 and all(m.get_xdata()[0] == pytest.approx(t_exit, abs=t[1] - t[0]) for m in marks)
+            assert "linear range left" in fig.axes[j].get_title() or any(
+                "linear range left" in a.get_title() for a in fig.axes)
+            assert "beyond the linear range" in fig._suptitle.get_text()
+        else:
+            assert marks == []
+    if growth < 0:
+        assert "linear range" not in fig._suptitle.get_text()
