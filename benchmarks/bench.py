@@ -1,18 +1,26 @@
-"""Benchmark: one cycle-average evaluation, one full trim and one full analysis per built-in model.
+"""Benchmark: one cycle-average evaluation, one full trim and one full analysis per built-in model,
+and the whole ``flapstab`` process for ``--help`` and ``analyze dragonfly`` (start-up included).
 
-Run ``python benchmarks/bench.py`` (add ``--repeat N``). Times are the best of N runs with a fresh
-backend each time (no cached geometry or induced-velocity warm start carried between runs).
+Run ``python benchmarks/bench.py`` (add ``--repeat N``; ``--process-only`` for the process lines).
+Times are the best of N runs with a fresh backend each time (no cached geometry or induced-velocity
+warm start carried between runs); the process lines are the wall time of a fresh interpreter running
+``python -m reports.cli ...`` from the repository root, best of N (targets on the development
+machine: under 0.2 s for ``--help``, under 0.4 s for ``analyze dragonfly``).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import time
 import warnings
+from pathlib import Path
 
-from derivatives import trim
-from models import HOVER, builtin_models, get_backend, load_model
-from stability import analyze
+ROOT = Path(__file__).resolve().parents[1]
+#: the command lines timed as whole processes
+PROCESS_COMMANDS = (("--help",), ("analyze", "dragonfly"))
 
 
 def best(fn, repeat):
@@ -24,11 +32,35 @@ def best(fn, repeat):
     return min(times)
 
 
+def process_time(args, repeat: int) -> float:
+    """Best wall time [s] of ``python -m reports.cli ARGS`` as a fresh process (output discarded)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+    def run():
+        r = subprocess.run([sys.executable, "-m", "reports.cli", *args], cwd=ROOT, env=env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if r.returncode != 0:
+            raise SystemExit(f"flapstab {' '.join(args)} exited {r.returncode}")
+
+    return best(run, repeat)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--backend", default="quasi-steady")
+    ap.add_argument("--process-only", action="store_true", help="only the whole-process lines")
     args = ap.parse_args()
+    print(f"{'process':<34s} {'wall [s]':>9s}  (best of {args.repeat})")
+    for cmd in PROCESS_COMMANDS:
+        print(f"{'flapstab ' + ' '.join(cmd):<34s} {process_time(cmd, args.repeat):9.3f}")
+    if args.process_only:
+        return
+    from derivatives import trim
+    from models import HOVER, builtin_models, get_backend, load_model
+    from stability import analyze
+
+    print()
     print(f"{'model':<16s} {'eval [ms]':>10s} {'trim [ms]':>10s} {'analyze [ms]':>13s} {'trim evals':>10s}")
     for name in builtin_models():
         flyer = load_model(name)
