@@ -250,10 +250,23 @@ class ProgressBackend:
         self._stream.flush()
 
     def evaluate(self, flyer, states):
+        import threading
+
         self.calls += 1
         n = len(states) if hasattr(states, "__len__") else "?"
-        self._say(f"backend {self.name} evaluation {self.calls} ({n} state{'s' if n != 1 else ''})")
-        return self._backend.evaluate(flyer, states)
+        text = f"backend {self.name} evaluation {self.calls} ({n} state{'s' if n != 1 else ''})"
+        self._say(text)
+        # a single call can take minutes (uvlm): say which one is running once the interval has passed,
+        # so the first line does not wait for the first call to end
+        timer = threading.Timer(self._interval, self._say, args=(text + " running",)) if self._interval > 0 else None
+        if timer is not None:
+            timer.daemon = True
+            timer.start()
+        try:
+            return self._backend.evaluate(flyer, states)
+        finally:
+            if timer is not None:
+                timer.cancel()
 
     def histories(self, *args, **kwargs):
         self._say(f"backend {self.name} wingbeat histories")
