@@ -355,9 +355,7 @@ def _cmd_trim(args) -> int:
     finally:
         _finish(backend)
     if args.json:
-        doc = trim_document(tr, args.model, backend.name)
-        doc["warnings"] = caught
-        out = json.dumps(doc, indent=2) + "\n"
+        out = json.dumps(trim_document(tr, args.model, backend.name, caught), indent=2) + "\n"
     else:
         out = trim_text(tr, args.model, backend.name)
     emit(out, args.output)

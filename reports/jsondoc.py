@@ -34,8 +34,8 @@ def conventions() -> dict:
     }
 
 
-def trim_document(tr: TrimResult, model: str, backend: str) -> dict:
-    """``flapstab trim --json``."""
+def trim_document(tr: TrimResult, model: str, backend: str, warnings: list | None = None) -> dict:
+    """``flapstab trim --json``; ``warnings``: those raised by the trim, as printed on stderr."""
     eff = {}
     for j, c in enumerate(tr.controls):
         per = 1.0 if c == "frequency" else math.pi / 180.0  # per Hz, or per deg
@@ -57,6 +57,7 @@ def trim_document(tr: TrimResult, model: str, backend: str) -> dict:
         "weight": tr.flyer.weight,
         "control_effectiveness": eff,
         "units": "controls in deg (frequency in Hz); residual and loads in N and N m",
+        "warnings": list(warnings or []),
     }
 
 

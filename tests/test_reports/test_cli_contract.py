@@ -210,6 +210,27 @@ def test_a_quiet_analysis_has_an_empty_warnings_list(capsys):
     assert main(["analyze", "dragonfly", "--json"]) == 0
     cap = capsys.readouterr()
     assert json.loads(cap.out)["warnings"] == [] and cap.err == ""
+    assert main(["trim", "dragonfly", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["warnings"] == []
+
+
+@pytest.mark.parametrize("command", ["analyze", "sensitivity", "control"])
+def test_a_warning_raised_by_the_core_reaches_stderr_and_the_json(capsys, monkeypatch, command):
+    import warnings
+
+    import stability.analysis
+
+    real = stability.analysis.analyze
+
+    def analyze(*a, **k):
+        warnings.warn(f"a warning of the core at {np.float64(0.25)!r}")
+        return real(*a, **k)
+
+    monkeypatch.setattr(stability.analysis, "analyze", analyze)
+    assert main([command, "dragonfly", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["warnings"] == ["a warning of the core at 0.25"]
+    assert cap.err == "flapstab: warning: a warning of the core at 0.25\n"
 
 
 # ----------------------------------------------------------------------------------- signals
