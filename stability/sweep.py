@@ -377,6 +377,15 @@ def analyse_point(task: dict) -> SweepPoint:
     return SweepPoint(task["index"], task["parameters"], result, None, None, tuple(str(w.message) for w in caught))
 
 
+def _worker_signals() -> None:
+    """In a worker process: Ctrl-C is the parent's to handle (the terminal sends it to the whole process
+    group; the parent stops the workers), and SIGTERM ends the worker at once (it has no files open)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def run_sweep(model, axes, backend="quasi-steady", *, backend_options: dict | None = None,
               executor: str | None = None, workers: int | None = None, scheduler: str | None = None,
               client=None, step: float | None = None,
@@ -454,12 +463,21 @@ def run_sweep(model, axes, backend="quasi-steady", *, backend_options: dict | No
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         n_workers = int(workers or os.cpu_count() or 1)
-        with ProcessPoolExecutor(max_workers=n_workers) as pool:
+        pool = ProcessPoolExecutor(max_workers=n_workers, initializer=_worker_signals)
+        try:
             futures = {pool.submit(analyse_point, t): t["index"] for t in tasks}
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
                 done += 1
                 _tick()
+        except BaseException:
+            # interrupted (Ctrl-C, SIGTERM turned into an exception by the caller) or failed: stop the
+            # workers now instead of waiting for the points they are running (minutes with uvlm)
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     else:
         try:
             import distributed

@@ -389,3 +389,27 @@ def test_sweep_figure_axes_in_the_parameters_unit_and_branches_named_by_mode():
     assert {lab.split(" (Im")[0] for lab in labels} == names and len(labels) == 4
     osc = [lab for lab in labels if "(Im" in lab]
     assert sorted(osc) == sorted(f"{n} (Im {s} 0)" for n in names if "oscillatory" in n for s in "<>")
+
+
+def test_ctrl_c_during_a_parallel_sweep_stops_the_workers_with_one_line():
+    code = """
+    import os, signal, sys
+    import stability.sweep as S
+    from reports.cli import main
+
+    real = S.run_sweep
+
+    def run_sweep(*a, **k):
+        def progress(done, total):  # Ctrl-C reaches the whole process group, workers included
+            os.killpg(os.getpgid(0), signal.SIGINT)
+        return real(*a, **{**k, "progress": progress})
+
+    S.run_sweep = run_sweep
+    sys.exit(main(["sweep", "dragonfly", "--set", "body.mass=8e-4:9e-4:12", "--workers", "2"]))
+    """
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    p = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 130, err
+    assert err.strip() == "flapstab: interrupted" and out == ""
