@@ -413,3 +413,14 @@ def test_ctrl_c_during_a_parallel_sweep_stops_the_workers_with_one_line():
     out, err = p.communicate(timeout=300)
     assert p.returncode == 130, err
     assert err.strip() == "flapstab: interrupted" and out == ""
+
+
+def test_sweep_progress_on_a_terminal_only(capsys, monkeypatch):
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    assert main(["sweep", "dragonfly", "--set", "body.mass=8.6e-4,8.7e-4"]) == 0
+    steps = [s.split(" points")[0] for s in term.getvalue().split("\r") if s]
+    assert steps == ["flapstab sweep: 1/2", "flapstab sweep: 2/2"] and term.getvalue().endswith("\n")
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert main(["sweep", "dragonfly", "--set", "body.mass=8.6e-4,8.7e-4"]) == 0
+    assert sys.stderr.getvalue() == ""
