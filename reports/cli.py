@@ -239,7 +239,15 @@ class ProgressBackend:
         return self._backend.name
 
     def __getattr__(self, attr):  # everything else (evaluations, options(), ...) is the backend's
-        return getattr(self._backend, attr)
+        backend = self.__dict__.get("_backend")
+        if backend is None or attr.startswith("__"):  # copy/pickle probe a bare instance: no recursion
+            raise AttributeError(attr)
+        return getattr(backend, attr)
+
+    def __deepcopy__(self, memo):  # a copy of the backend reporting on the same stream (streams do not copy)
+        import copy
+
+        return ProgressBackend(copy.deepcopy(self._backend, memo), self._label, self._stream, self._interval)
 
     def _say(self, text: str) -> None:
         now = time.perf_counter()

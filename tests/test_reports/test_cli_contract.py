@@ -316,6 +316,12 @@ def test_progress_backend_is_the_backend_for_the_core():
     proxy = cli.ProgressBackend(be, "x", stream=_Terminal(), interval=0.0)
     assert isinstance(proxy, Backend) and get_backend(proxy) is proxy
     assert proxy.name == be.name and proxy.options() == be.options()
+    import copy
+
+    twin = copy.deepcopy(proxy)  # e.g. a sweep copies its backend for every point
+    assert twin.name == be.name and twin is not proxy
+    on_stderr = cli.ProgressBackend(be, "x")  # the real stderr, which cannot be copied
+    assert copy.deepcopy(on_stderr)._stream is on_stderr._stream
 
 
 # ------------------------------------------------------------------------------------ sweeps
