@@ -13,8 +13,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from .io import write_atomic
 
@@ -70,14 +68,22 @@ def branch_names(points, branches) -> list[str]:
     return names
 
 
-def sweep_figure(sweep) -> Figure:
+def sweep_figure(sweep):
     """Root locus (eigenvalues in the complex plane as the last swept parameter moves), the growth
     rates ``Re(lambda)`` and the trim controls against that parameter.
 
     Parameters
     ----------
     sweep : stability.sweep.SweepResult
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
+    # matplotlib only when a figure is drawn: the JSON document uses branch_names() from here too
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(11.0, 3.8), layout="constrained")
     FigureCanvasAgg(fig)
     ax_rl, ax_re, ax_tr = fig.subplots(1, 3)

@@ -85,11 +85,16 @@ def sweep_document(sweep) -> dict:
     from reports.jsondoc import conventions
     from stability.sweep import parameter_unit
 
+    from reports.sweep_plots import branch_names
+
     locus = []
-    for line in sweep.root_locus():
+    lines = sweep.root_locus()
+    n = len(lines[0]["values"]) if lines else 0
+    for li, line in enumerate(lines):
         B = line["branches"]
         locus.append({"fixed": line["fixed"], "parameter": line["parameter"], "values": line["values"],
-                      "branches": [[_pair(z) for z in B[:, k]] for k in range(B.shape[1])]})
+                      "branches": [[_pair(z) for z in B[:, k]] for k in range(B.shape[1])],
+                      "branch_modes": branch_names(sweep.points[li * n:(li + 1) * n], B)})
     n_ok = sum(p.ok for p in sweep.points)
     return {
         "format": SWEEP_FORMAT,
@@ -107,7 +112,8 @@ def sweep_document(sweep) -> dict:
         "root_locus": locus,
         "root_locus_note": "eigenvalues per wingbeat against the last parameter, one line per combination of the "
                            "others; each branch follows one root (nearest-neighbour assignment), null where a "
-                           "point failed",
+                           "point failed; branch_modes names each branch's mode at the first analysed point "
+                           "('A -> B' when it is another mode at the last)",
         "wall_s": sweep.wall_s,
     }
 

@@ -430,3 +430,13 @@ def test_sweep_progress_on_a_terminal_only(capsys, monkeypatch):
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     assert main(["sweep", "dragonfly", "--set", "body.mass=8.6e-4,8.7e-4"]) == 0
     assert sys.stderr.getvalue() == ""
+
+
+def test_sweep_document_names_units_and_branch_modes(capsys):
+    assert main(["sweep", "dragonfly", "--set", "wings[1].kinematics.phase=170,180", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["parameters"] == [{"path": "wings[1].kinematics.phase", "values": [170.0, 180.0], "unit": "deg"}]
+    line = doc["root_locus"][0]
+    names = {m["name"] for m in doc["points"][0]["modes"]}
+    assert len(line["branch_modes"]) == len(line["branches"]) == 4
+    assert {b.split(" (Im")[0] for b in line["branch_modes"]} == names
