@@ -21,7 +21,7 @@ import numpy as np
 from derivatives.estimator import COLS, ROWS, STEP_STUDY_WARNING
 from stability.analysis import StabilityResult
 
-from .jsondoc import conventions
+from .jsondoc import conventions, derived_warnings
 
 _DIM_UNITS = {"X": {"u": "N s/m", "w": "N s/m", "q": "N s"}, "Z": {"u": "N s/m", "w": "N s/m", "q": "N s"},
               "M": {"u": "N s", "w": "N s", "q": "N m s"}}
@@ -179,12 +179,10 @@ def summary_section(result: StabilityResult, notes=()) -> Section:
     rows += [("verdict", v), ("lead mode", lead)]
     if result.flyer is not None:
         rows.append(("wingbeat frequency", f"{result.flyer.frequency:.4g} Hz"))
-    for m in result.modes:
-        if not m.slow:
-            rows.append(("warning", f"{m.name}: not slow against the wingbeat (|λ+|/2π = {m.slowness_ratio:.3g}); "
-                                    "the averaged model is questionable for this mode"))
-    for note in notes:
-        rows.append(("warning", note))
+    # the same sentences as on stderr, in the text report and in the JSON documents' "warnings"
+    shown = derived_warnings(result)
+    shown += [n for n in notes if n not in shown]
+    rows += [("warning", w) for w in shown]
     conv = conventions()
     items = [Table("summary", "", ("item", "value"), tuple(rows)), mode_table(result),
              Table("conventions", "Frames, sign conventions and scales", ("item", "convention"),
@@ -375,7 +373,11 @@ def build_report(result: StabilityResult, histories=None, *, histories_note: str
         "initial-responses", f"Free responses of the linear system dx/dt+ = A x (python-control initial_response) to "
         f"a disturbance u+(0) = {plots.DISTURBANCE_U:g} (left) and θ(0) = {math.degrees(plots.DISTURBANCE_THETA):g}° "
         "(right); the responses scale linearly with the disturbance. Dotted verticals mark multiples of the time to "
-        "double of the fastest-growing mode (or the time to half of the slowest-decaying one when all decay).",
+        "double of the fastest-growing mode (or the time to half of the slowest-decaying one when all decay). The "
+        f"linear model holds for small motions only: where |θ| exceeds {math.degrees(plots.LINEAR_THETA_LIMIT):g}° or "
+        f"|u+| or |w+| exceeds {plots.LINEAR_VELOCITY_LIMIT:g} (small-angle terms 1-3 % off, velocities well beyond "
+        "the derivatives' steps) the curve is an extrapolation: a solid vertical marks that time and the rest is "
+        "shaded.",
         lambda fig=None: plots.initial_response_figure(result.A, result.modal, fig), H["initial_response"])]))
     # results first (verdict, roots, modes, responses), then what they rest on
     sections += ([wb] if wb is not None else []) + [der, matrix_section(result), inputs_section(result)]
