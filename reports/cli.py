@@ -76,7 +76,17 @@ def _parser(argv=None) -> argparse.ArgumentParser:
             add_backend_option(s)
             s.add_argument("--json", action="store_true", help="print the JSON document instead of the text report")
             s.add_argument("--output", metavar="FILE", help="write the report to FILE (atomically) instead of stdout")
+            if name == "analyze":
+                add_resolution_option(s)
     return p
+
+
+def add_resolution_option(parser) -> None:
+    """``--resolution-study``: repeat the derivatives at half the backend resolution even where the backend
+    does not do so by default (uvlm: it costs a second set of runs); absent, the backend decides."""
+    parser.add_argument("--resolution-study", action="store_const", const=True, default=None,
+                        help="estimate each derivative's error from the backend resolution (on by default for "
+                             "quasi-steady, where it costs a few percent; off for uvlm, where it repeats the runs)")
 
 
 def add_backend_option(parser, flag: str = "--backend") -> None:
@@ -329,13 +339,13 @@ def _cmd_models(args) -> int:
     return EXIT_OK
 
 
-def _json_on_trim_failure(args, command: str, backend, fn, *a):
-    """Run ``fn(*a)``; on a TrimError under ``--json`` also print the trim-failure document (the
+def _json_on_trim_failure(args, command: str, backend, fn, *a, **kw):
+    """Run ``fn(*a, **kw)``; on a TrimError under ``--json`` also print the trim-failure document (the
     command still exits 3 with the message on stderr)."""
     from models.errors import TrimError
 
     try:
-        return fn(*a)
+        return fn(*a, **kw)
     except TrimError as exc:
         if getattr(args, "json", False):
             import json
@@ -380,7 +390,8 @@ def _cmd_analyze(args) -> int:
 
     backend = with_progress(backend_from_args(args), "flapstab analyze", quiet=args.json)
     try:
-        result, caught = _json_on_trim_failure(args, "analyze", backend, with_warnings, analyze, args.model, backend)
+        result, caught = _json_on_trim_failure(args, "analyze", backend, with_warnings, analyze, args.model, backend,
+                                              resolution_study=args.resolution_study)
     finally:
         _finish(backend)
     messages = result_warnings(result, caught)

@@ -19,13 +19,14 @@ EXIT_OK, EXIT_INPUT = 0, 2
 
 def add_parser(subparsers) -> None:
     """Register ``report`` with the ``flapstab`` sub-command parser."""
-    from ..cli import add_backend_option
+    from ..cli import add_backend_option, add_resolution_option
 
     p = subparsers.add_parser(NAME, help="HTML and/or PDF stability report with mode plots",
                               description="Write the stability report of MODEL (a built-in name, a model file or a "
                               "derivative table) as a self-contained HTML page and/or a multi-page PDF.")
     p.add_argument("model", metavar="MODEL")
     add_backend_option(p)
+    add_resolution_option(p)
     p.add_argument("--html", metavar="FILE", help="write the HTML report to FILE (atomically)")
     p.add_argument("--pdf", metavar="FILE", help="write the PDF report to FILE (atomically)")
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
@@ -60,7 +61,7 @@ def run(args) -> int:
     backend = with_progress(backend_from_args(args), "flapstab report", quiet=args.quiet)
     say(f"analysis of {args.model} with backend {backend.name} (trim, derivatives, modes)...")
     try:
-        result, notes = with_warnings(analyze, args.model, backend)
+        result, notes = with_warnings(analyze, args.model, backend, resolution_study=args.resolution_study)
         histories, note = None, ""
         if result.flyer is not None:
             say("wingbeat time histories...")
