@@ -27,9 +27,45 @@ from .system import system_matrix
 VALIDATION_FORMAT = "flapstab-validation/1"
 
 
+#: the verdicts of a case: ``pass`` (within the paper's tolerance), ``known limitation`` (outside it, but
+#: inside the band measured for the limitation), ``newly passing`` (a known limitation that now meets
+#: the paper's tolerance: its label can go), ``FAIL`` (outside the tolerance and, for a known limitation,
+#: outside its band)
+STATUSES = ("pass", "known limitation", "newly passing", "FAIL")
+
+
+@dataclass(frozen=True)
+class Band:
+    """The measured range of a known limitation, on the scale of one number of the case.
+
+    Parameters
+    ----------
+    measure : str
+        What the number is, e.g. ``"ours / paper"``.
+    low, high : float
+        The band: outside it the case fails (it got worse, or changed unexplained).
+    why : str
+        Why the band has its width.
+    """
+
+    measure: str
+    low: float
+    high: float
+    why: str
+
+    def contains(self, value: float | None) -> bool:
+        """True when ``value`` is a finite number inside the band (ends included)."""
+        return value is not None and math.isfinite(value) and self.low <= value <= self.high
+
+
 @dataclass(frozen=True)
 class CaseResult:
-    """Outcome of one validation case (the row of the table)."""
+    """Outcome of one validation case (the row of the table).
+
+    ``passed`` says whether ours meets the paper within the tolerance; ``status`` is the verdict
+    (:data:`STATUSES`), which for a known limitation also depends on ``value`` against ``band``.
+    ``tolerance_range`` is the range of ``ours`` the tolerance accepts when both values are numbers.
+    """
 
     id: str
     source: str
@@ -41,17 +77,46 @@ class CaseResult:
     known_limitation: str | None = None
     note: str = ""
     wall_s: float = 0.0
+    band: Band | None = None
+    value: float | None = None
+    warnings: tuple[str, ...] = ()
+    tolerance_range: tuple[float, float] | None = None
+
+    @property
+    def status(self) -> str:
+        """The verdict: ``pass``, ``known limitation``, ``newly passing`` or ``FAIL``."""
+        if self.passed:
+            return "newly passing" if self.known_limitation else "pass"
+        if self.known_limitation and self.band is not None and self.band.contains(self.value):
+            return "known limitation"
+        return "FAIL"
+
+    @property
+    def failed(self) -> bool:
+        """True when the case counts as a failure (exit status 1 of ``flapstab validate``)."""
+        return self.status == "FAIL"
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("id", "source", "quantity", "paper", "ours", "tolerance", "passed",
                                             "known_limitation", "note")}
+        d["status"] = self.status
+        d["tolerance_range"] = None if self.tolerance_range is None else list(self.tolerance_range)
+        d["band"] = None if self.band is None else {"measure": self.band.measure, "low": self.band.low,
+                                                    "high": self.band.high, "why": self.band.why,
+                                                    "value": self.value}
+        d["warnings"] = list(self.warnings)
         d["wall_s"] = self.wall_s
         return d
 
 
 @dataclass(frozen=True)
 class Case:
-    """A validation case: ``run(ctx)`` returns (paper, ours, passed, note)."""
+    """A validation case.
+
+    ``run(ctx)`` returns ``(paper, ours, passed, note)`` or ``(paper, ours, passed, note, value)``, where
+    ``value`` is the number a known limitation's ``band`` applies to. ``tolerance_range(paper)``, when
+    given, is the range of ``ours`` the tolerance accepts (drawn by ``flapstab validate --html``).
+    """
 
     id: str
     source: str
@@ -60,25 +125,37 @@ class Case:
     run: Callable
     fast: bool = True
     known_limitation: str | None = None
+    band: Band | None = None
+    tolerance_range: Callable | None = None
 
 
 class Context:
-    """Caches analyses shared by several cases."""
+    """Caches analyses shared by several cases, with the warnings they raised.
+
+    Every case that uses a cached result gets the warnings raised while computing it
+    (:attr:`warnings`, reset by :meth:`start_case`).
+    """
 
     def __init__(self):
         self._cache = {}
+        self.warnings: list[str] = []
+
+    def start_case(self) -> None:
+        """Forget the warnings collected for the previous case."""
+        self.warnings = []
 
     def get(self, key, fn):
         if key not in self._cache:
-            self._cache[key] = fn()
-        return self._cache[key]
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                value = fn()
+            self._cache[key] = (value, [str(w.message) for w in caught])
+        value, messages = self._cache[key]
+        self.warnings.extend(m for m in messages if m not in self.warnings)
+        return value
 
     def analysis(self, model: str) -> StabilityResult:
-        def run():
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                return analyze(model)
-        return self.get(("analysis", model), run)
+        return self.get(("analysis", model), lambda: analyze(model))
 
 
 def _rel(a, b):
@@ -121,9 +198,12 @@ def _mode_set(ctx, model: str = "dragonfly"):
 
 def _mu_knockout(ctx):
     r = ctx.analysis("dragonfly")
-    ma = analyze_modes(_knockout(r, M_u=0.0))
+    A = _knockout(r, M_u=0.0)
+    ma = analyze_modes(A)
+    growth = _growth(A)
     return "no unstable mode", ", ".join(ma.names()), ma.stable, (
-        "without M_u the oscillatory mode is " + ("stable" if all(m.stable for m in ma.modes if len(m.eigenvalues) == 2) else "unstable"))
+        "without M_u the oscillatory mode is " + ("stable" if all(m.stable for m in ma.modes if len(m.eigenvalues) == 2) else "unstable")
+        + f"; largest Re(lambda+) without M_u {growth:+.4g} per wingbeat"), growth
 
 
 def _damping_case(name):
@@ -143,9 +223,7 @@ def _interference(ctx):
     r0 = ctx.analysis("dragonfly")
     flyer = load_model("dragonfly")
     wings = tuple(w if i == 0 else replace(w, interference=AZUMA_INTERFERENCE) for i, w in enumerate(flyer.wings))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r1 = analyze(replace(flyer, wings=wings))
+    r1 = ctx.get(("analysis-interference",), lambda: analyze(replace(flyer, wings=wings)))
     l0 = np.sort(np.abs(r0.modal.eigenvalues))
     l1 = np.sort(np.abs(r1.modal.eigenvalues))
     change = float(np.max(np.abs(l1 - l0) / l0))
@@ -192,7 +270,7 @@ def _azuma_force(ctx):
     simple = _azuma_vertical_force(_azuma_flyer(), rotational=False, added_mass=False)
     return AZUMA_WEIGHT, ours, _rel(ours, AZUMA_WEIGHT) <= AZUMA_FORCE_TOLERANCE, (
         "observed kinematics (000 eqs. 1-2), flight at 0.54 m/s normal to the stroke plane, C_hf = 0.3; "
-        f"vertical force [N]; translational term only (000's simple analysis): {simple:.3g} N")
+        f"vertical force [N]; translational term only (000's simple analysis): {simple:.3g} N"), ours / AZUMA_WEIGHT
 
 
 def _azuma_chf(ctx):
@@ -208,11 +286,11 @@ def _azuma_chf(ctx):
     if lo * hi > 0:
         return 0.3, f"no root in [0, {AZUMA_CHF_SEARCH:g}]", False, (
             f"translational + momentum model as 000's simple analysis: F_z - W = {lo:.3g} N at C_hf = 0 and "
-            f"{hi:.3g} N at {AZUMA_CHF_SEARCH:g}")
+            f"{hi:.3g} N at {AZUMA_CHF_SEARCH:g}"), None
     c = brentq(f, 0.0, AZUMA_CHF_SEARCH, xtol=1e-6)
     return 0.3, round(c, 4), abs(c - 0.3) <= 0.15, (
         "C_hf (000 eq. 5) for which the mean vertical force equals the weight at the observed kinematics; "
-        "tolerance 0.15 absolute: half of the paper's value, which it calls 'very much smaller than expected'")
+        "tolerance 0.15 absolute: half of the paper's value, which it calls 'very much smaller than expected'"), c
 
 
 def _azuma_phase_sweep(ctx, backend: str = "quasi-steady", step: float = 10.0):
@@ -235,12 +313,14 @@ def _azuma_zero_moment(ctx, backend: str = "quasi-steady", step: float = 10.0):
     M = rows[:, 2]
     crossings = [leads[i] + step * M[i] / (M[i] - M[i + 1]) for i in range(len(M) - 1) if M[i] * M[i + 1] < 0]
     scale = base.weight * base.wings[0].mean_chord
+    closest = float(np.min(np.abs(M)) / scale)  # 0 when the sweep crosses zero
     if not crossings:
         return 80.0, "no zero crossing", False, (
             f"{backend}: mean M from {M.min() / scale:.3g} to {M.max() / scale:.3g} m g c over the phase sweep "
-            f"(step {step:g} deg); mean vertical force {-rows[:, 1].mean() / base.weight:.2f} W")
+            f"(step {step:g} deg); mean vertical force {-rows[:, 1].mean() / base.weight:.2f} W"), closest
     best = min(crossings, key=lambda x: abs(x - 80.0))
-    return 80.0, round(best, 1), abs(best - 80.0) <= AZUMA_PHASE_TOLERANCE, f"zero crossings at {np.round(crossings, 1)} deg"
+    return 80.0, round(best, 1), abs(best - 80.0) <= AZUMA_PHASE_TOLERANCE, (
+        f"zero crossings at {np.round(crossings, 1)} deg"), 0.0
 
 
 def _azuma_phase_dependence(ctx, backend: str = "quasi-steady", step: float = 10.0):
@@ -252,7 +332,8 @@ def _azuma_phase_dependence(ctx, backend: str = "quasi-steady", step: float = 10
     ok = fz < 0.1 and fx > 2 * fz and m > 0.1
     return ("F_z nearly independent of phase, X and M strongly dependent",
             f"ranges over the phase: F_z {fz:.2e} W, X {fx:.2e} W, M {m:.2e} m g c", ok,
-            f"{backend}; criterion: range of F_z < 10% of W, range of X > twice that of F_z, range of M > 0.1 m g c")
+            f"{backend}; criterion: range of F_z < 10% of W, range of X > twice that of F_z, range of M > 0.1 m g c",
+            m if backend == "quasi-steady" else fz)
 
 
 
@@ -368,7 +449,8 @@ def _pantala_pair(case, pair, k):
     def run(ctx):
         paper = PANTALA_TABLE8[case][pair][k]
         ours = float(_pantala_forces(ctx, case)[pair][k])
-        return paper, round(ours, 4), _rel(ours, paper) <= PANTALA_TOLERANCE, "mN; zero inflow, kinematics of 001 Table 1"
+        return (paper, round(ours, 4), _rel(ours, paper) <= PANTALA_TOLERANCE, "mN; zero inflow, kinematics of 001 Table 1",
+                ours / paper)
     return run
 
 
@@ -380,7 +462,8 @@ def _pantala_escape_trend(ctx):
     c1, c2 = _pantala_forces(ctx, 1), _pantala_forces(ctx, 2)
     dl = _total(c2, 1) / _total(c1, 1) - 1
     dt = _total(c2, 0) / _total(c1, 0) - 1
-    return "lift +27%, thrust -23%", f"lift {dl:+.0%}, thrust {dt:+.0%}", dl > 0 and dt < 0, "case 2 against case 1, both pairs"
+    return ("lift +27%, thrust -23%", f"lift {dl:+.0%}, thrust {dt:+.0%}", dl > 0 and dt < 0,
+            "case 2 against case 1, both pairs", dl)
 
 
 def _pantala_phasing(ctx):
@@ -471,9 +554,11 @@ def _han_shares(ctx):
         h = be.histories(flyer, state)
         mags.append(float(np.mean(np.linalg.norm(h.force_by_side[0, 0], axis=-1))))
     shares = np.array(mags) / sum(mags)
-    ok = bool(np.all(np.abs(shares - HAN_SHARES) <= HAN_SHARE_TOLERANCE))
+    worst = float(np.max(np.abs(shares - HAN_SHARES)))
+    ok = worst <= HAN_SHARE_TOLERANCE
     return ("78.1% / 8.8% / 13.1%", " / ".join(f"{x:.1%}" for x in shares), ok,
-            "cycle-mean magnitude of each force term of the right wing over the sum; translational set dickinson1999")
+            "cycle-mean magnitude of each force term of the right wing over the sum; translational set dickinson1999; "
+            f"largest difference of a share {worst:.3f}", worst)
 
 
 # -- Sun & Xiong 2005: hovering bumblebee (CFD derivatives; not a seed paper) -----------------------------
@@ -514,7 +599,8 @@ def _bee_derivative(key, tol):
     def run(ctx):
         ours = ctx.analysis("bumblebee").derivatives.nondimensional[key]
         paper = SUN_XIONG_2005[key]
-        return paper, round(ours, 4), _rel(ours, paper) <= tol, "nondimensional; quasi-steady at its own hover trim"
+        return (paper, round(ours, 4), _rel(ours, paper) <= tol, "nondimensional; quasi-steady at its own hover trim",
+                ours / paper)
     return run
 
 
@@ -529,68 +615,131 @@ def _hawkmoth_trim(ctx):
     tr = trim(flyer, "quasi-steady", state=FlightState(u=1.0))
     ours = tr.flyer.frequency
     return HAWKMOTH_FREQUENCY, round(ours, 3), _rel(ours, HAWKMOTH_FREQUENCY) <= HAWKMOTH_TOLERANCE, (
-        f"trim controls {list(tr.controls)} at u = 1 m/s")
+        f"trim controls {list(tr.controls)} at u = 1 m/s"), ours / HAWKMOTH_FREQUENCY
+def _relative(tolerance: float) -> Callable:
+    return lambda paper: (paper * (1 - tolerance), paper * (1 + tolerance))
+
+
+def _absolute(tolerance: float) -> Callable:
+    return lambda paper: (paper - tolerance, paper + tolerance)
+
+
+# -- bands of the known limitations ---------------------------------------------------------------------
+#
+# A known limitation does not meet the paper; its band is the range of one number of the case (ours /
+# paper, or the quantity the criterion reads) in which it has been measured and explained. Outside its
+# band the case fails: the number got worse, or moved for a reason nobody has looked at. Inside the
+# paper's tolerance it is reported as newly passing. The quasi-steady numbers move by less than 1% over
+# the backend's resolution (n_time 48-96, n_span 12-48, measured); the rest of each width is a margin
+# for model changes small enough to need no new explanation (docs/validation.md gives each band with
+# the value measured now).
+
+_RESOLUTION = "the spread over the backend resolution (n_time 48-96, n_span 12-48) is under 1%; the rest is margin"
+BANDS: dict[str, Band] = {
+    "dragonfly-Mu-knockout": Band("largest Re(lambda+) with M_u = 0, per wingbeat", 0.15, 0.20,
+                                  "about +-13% of the growth rate; " + _RESOLUTION),
+    "azuma1985-vertical-force": Band("ours / paper", 1.85, 2.30, "about +-10% of the ratio; " + _RESOLUTION),
+    "azuma1985-interference-coefficient": Band("C_hf", 4.4, 5.4, "about +-10% of C_hf; " + _RESOLUTION),
+    "azuma1985-zero-moment-phase": Band("smallest |mean M| over the phase sweep [m g c]", 0.20, 0.26,
+                                        "about +-12% of the offset; " + _RESOLUTION),
+    "azuma1985-phase-dependence": Band("range of M over the phase [m g c]", 0.0, 0.01,
+                                       "zero up to round-off by construction (cycle means do not see the phase); "
+                                       "0.01 is a tenth of the criterion's 0.1"),
+    "azuma1985-zero-moment-phase-uvlm": Band("smallest |mean M| over the phase sweep [m g c]", 0.12, 0.20,
+                                             "about +-25% of the offset: a 30-deg sweep of a time-resolved "
+                                             "wake, which moves with the uvlm's own resolution"),
+    "azuma1985-phase-dependence-uvlm": Band("range of F_z over the phase [W]", 0.12, 0.21,
+                                            "about +-25% of the range, as the uvlm zero-moment case"),
+    "pantala-case1-HW-thrust": Band("ours / paper", 0.65, 0.85, "about +-13% of the ratio; " + _RESOLUTION),
+    "pantala-case1-HW-lift": Band("ours / paper", 1.85, 2.30, "about +-10% of the ratio; " + _RESOLUTION),
+    "pantala-case2-FW-thrust": Band("ours / paper", 0.42, 0.55, "about +-13% of the ratio; " + _RESOLUTION),
+    "pantala-case2-HW-thrust": Band("ours / paper", 0.03, 0.11,
+                                    "about +-60% of the ratio: a small difference of large forward and "
+                                    "backward half-stroke forces, sensitive to every term"),
+    "pantala-case2-HW-lift": Band("ours / paper", 0.68, 0.88, "about +-13% of the ratio; " + _RESOLUTION),
+    "pantala-escape-trend": Band("lift change, case 2 against case 1", -0.15, -0.02,
+                                 "the change +-0.06 (the sign criterion passes above 0); " + _RESOLUTION),
+    "han2021-force-shares": Band("largest difference of a share", 0.15, 0.20,
+                                 "+-0.025 around the difference: half the tolerance of 0.05"),
+    "sun-xiong-2005-Mu": Band("ours / paper", 0.55, 0.70, "-10%/+15% of the ratio; " + _RESOLUTION),
+    "hawkmoth-trim-frequency": Band("ours / paper", 1.05, 1.16, "about +-5% of the ratio: a trimmed frequency, "
+                                    "which moves with the derivatives' resolution"),
+}
 
 
 CASES: list[Case] = [
-    Case("dragonfly-m-plus", "004, section 2.1", "m+", "2%", _scale_case("m_plus", 10.98)),
-    Case("dragonfly-Iy-plus", "004, section 2.1", "Iy+", "2%", _scale_case("Iy_plus", 4.18)),
-    Case("dragonfly-g-plus", "004, section 2.1", "g+", "2%", _scale_case("g_plus", 0.1315)),
+    Case("dragonfly-m-plus", "004, section 2.1", "m+", "2%", _scale_case("m_plus", 10.98),
+         tolerance_range=_relative(SCALE_TOLERANCE)),
+    Case("dragonfly-Iy-plus", "004, section 2.1", "Iy+", "2%", _scale_case("Iy_plus", 4.18),
+         tolerance_range=_relative(SCALE_TOLERANCE)),
+    Case("dragonfly-g-plus", "004, section 2.1", "g+", "2%", _scale_case("g_plus", 0.1315),
+         tolerance_range=_relative(SCALE_TOLERANCE)),
     Case("dragonfly-mode-set", "004, abstract", "natural modes at hover", "exact names", _mode_set),
     Case("dragonfly-Mu-knockout", "004, abstract", "modes with M_u = 0", "no unstable mode", _mu_knockout,
          known_limitation=("quasi-steady model of a 60-deg stroke plane: u and w both change the stroke-wise velocity, "
                            "so Z_u and M_w are large and their product leaves a divergence without M_u; 004's CFD "
-                           "derivatives resemble a one-pair insect's")),
+                           "derivatives resemble a one-pair insect's"), band=BANDS["dragonfly-Mu-knockout"]),
     Case("dragonfly-Xu-damping", "004, abstract", "growth rate with X_u = 0", "must increase", _damping_case("X_u")),
     Case("dragonfly-Zw-damping", "004, abstract", "growth rate with Z_w = 0", "must increase", _damping_case("Z_w")),
     Case("dragonfly-Mq-damping", "004, abstract", "growth rate with M_q = 0", "must increase", _damping_case("M_q")),
     Case("dragonfly-interference", "004, abstract", "fore/hind interference on/off", "same modes, |lambda| within 20%",
          _interference),
     Case("azuma1985-vertical-force", "000, text after eq. (19)", "mean vertical force [N]", "25%", _azuma_force,
-         known_limitation=_AZUMA_FORCE_LEVEL),
+         known_limitation=_AZUMA_FORCE_LEVEL, band=BANDS["azuma1985-vertical-force"],
+         tolerance_range=_relative(AZUMA_FORCE_TOLERANCE)),
     Case("azuma1985-interference-coefficient", "000, text after eq. (19)", "C_hf satisfying 2 F_z = W", "0.15 absolute",
-         _azuma_chf, fast=False, known_limitation=_AZUMA_FORCE_LEVEL),
+         _azuma_chf, fast=False, known_limitation=_AZUMA_FORCE_LEVEL, band=BANDS["azuma1985-interference-coefficient"],
+         tolerance_range=_absolute(0.15)),
     Case("azuma1985-zero-moment-phase", "000, Fig. 17", "hindwing lead with zero mean M [deg]", "20 deg",
-         _azuma_zero_moment, fast=False, known_limitation=_QS_NO_WAKE),
+         _azuma_zero_moment, fast=False, known_limitation=_QS_NO_WAKE, band=BANDS["azuma1985-zero-moment-phase"],
+         tolerance_range=_absolute(AZUMA_PHASE_TOLERANCE)),
     Case("azuma1985-phase-dependence", "000, Fig. 17 and text", "force and moment against phase", "see note",
-         _azuma_phase_dependence, fast=False, known_limitation=_QS_NO_WAKE),
+         _azuma_phase_dependence, fast=False, known_limitation=_QS_NO_WAKE, band=BANDS["azuma1985-phase-dependence"]),
     Case("azuma1985-zero-moment-phase-uvlm", "000, Fig. 17", "hindwing lead with zero mean M, uvlm [deg]", "20 deg",
-         lambda ctx: _azuma_zero_moment(ctx, "uvlm", 30.0), fast=False, known_limitation=_UVLM_AZUMA),
+         lambda ctx: _azuma_zero_moment(ctx, "uvlm", 30.0), fast=False, known_limitation=_UVLM_AZUMA,
+         band=BANDS["azuma1985-zero-moment-phase-uvlm"], tolerance_range=_absolute(AZUMA_PHASE_TOLERANCE)),
     Case("azuma1985-phase-dependence-uvlm", "000, Fig. 17 and text", "force and moment against phase, uvlm", "see note",
-         lambda ctx: _azuma_phase_dependence(ctx, "uvlm", 30.0), fast=False, known_limitation=_UVLM_AZUMA),
+         lambda ctx: _azuma_phase_dependence(ctx, "uvlm", 30.0), fast=False, known_limitation=_UVLM_AZUMA,
+         band=BANDS["azuma1985-phase-dependence-uvlm"]),
     Case("azuma1985-vertical-force-downstroke", "000, Fig. 16 and text (LCM results)",
          "where each pair makes its vertical force", "more than half in the downstroke", _azuma_downstroke_lift),
     Case("azuma1985-moment-over-stroke", "000, Fig. 16 and text (LCM results)",
          "sign of the pitching moment over the forewing stroke", "signs", _azuma_moment_sign),
     *[Case(f"pantala-case{case}-{pair}-{what}", "001, Table 8", f"case {case} {pair} {what} [mN]", "30%",
-           _pantala_pair(case, pair, k), known_limitation=_PANTALA_LIMITS.get((case, pair, k)))
+           _pantala_pair(case, pair, k), known_limitation=_PANTALA_LIMITS.get((case, pair, k)),
+           band=BANDS.get(f"pantala-case{case}-{pair}-{what}"), tolerance_range=_relative(PANTALA_TOLERANCE))
       for case in (1, 2) for pair in ("FW", "HW") for k, what in enumerate(("thrust", "lift"))],
     Case("pantala-escape-trend", "001, Table 8", "escape against normal kinematics", "signs", _pantala_escape_trend,
-         known_limitation=_HW_WAKE),
+         known_limitation=_HW_WAKE, band=BANDS["pantala-escape-trend"]),
     Case("pantala-phasing", "001, section 4 and Table 8", "total force with escape phasing only", "5%", _pantala_phasing),
     Case("pantala-escape-aoa", "001, section 4 and Table 8", "escape angles of attack only", "signs", _pantala_aoa),
     Case("han2021-inflow-angle-J058", "003, eqs. 2-3 and section 2", "angle of attack at r2, J = 0.58 [deg]", "0.5 deg",
-         _han_angle(0.58, 60.0)),
+         _han_angle(0.58, 60.0),
+         tolerance_range=_absolute(HAN_ANGLE_TOLERANCE)),
     Case("han2021-inflow-angle-J100", "003, eqs. 2-3 and section 2", "angle of attack at r2, J = 1.0 [deg]", "0.5 deg",
-         _han_angle(1.0, 45.0)),
+         _han_angle(1.0, 45.0),
+         tolerance_range=_absolute(HAN_ANGLE_TOLERANCE)),
     Case("han2021-inflow-eq9", "003, eq. 9", "inflow speed over a stroke", "round-off", _han_eq9),
     Case("han2021-force-shares", "003, section 3 (beta = 45 deg, J = 1.0)", "shares of translational, rotational, added-mass force",
          "5 points each", _han_shares,
          known_limitation=("003's C_T is Han et al.'s (003 ref. [21], not tabulated) and its share definition is not "
-                           "stated; flapstab uses dickinson1999 and cycle-mean magnitudes")),
+                           "stated; flapstab uses dickinson1999 and cycle-mean magnitudes"), band=BANDS["han2021-force-shares"]),
     Case("sun-xiong-2005-mode-set", "Sun & Xiong 2005 (J. exp. Biol. 208:447), abstract", "natural modes at hover",
          "exact names", lambda ctx: _mode_set(ctx, "bumblebee")),
     Case("sun-xiong-2005-signs", "Sun & Xiong 2005, Table 1", "signs of X_u, Z_w, M_u, M_q", "signs", _bee_signs),
     Case("sun-xiong-2005-cross-derivatives", "Sun & Xiong 2005, Table 1", "X_w, Z_u, M_w against X_u, Z_w, M_u",
          "each under 0.2", _bee_cross),
-    Case("sun-xiong-2005-Zw", "Sun & Xiong 2005, Table 1", "Z_w+", "15%", _bee_derivative("Z_w", SUN_XIONG_ZW_TOLERANCE)),
+    Case("sun-xiong-2005-Zw", "Sun & Xiong 2005, Table 1", "Z_w+", "15%", _bee_derivative("Z_w", SUN_XIONG_ZW_TOLERANCE),
+         tolerance_range=_relative(SUN_XIONG_ZW_TOLERANCE)),
     Case("sun-xiong-2005-Mu", "Sun & Xiong 2005, Table 1", "M_u+", "30%", _bee_derivative("M_u", SUN_XIONG_MU_TOLERANCE),
          known_limitation=("the QS M_u is 0.6 of the CFD's (0.44 with 000's uniform inflow; its M_q is 0.48): the "
                            "hinge height, assumed 2.5 mm above the CG, sets most of the QS M_u, and the skewed-wake "
-                           "inflow is only the first-order part of the wake's response to u that the CFD resolves")),
+                           "inflow is only the first-order part of the wake's response to u that the CFD resolves"),
+         band=BANDS["sun-xiong-2005-Mu"], tolerance_range=_relative(SUN_XIONG_MU_TOLERANCE)),
     Case("hawkmoth-trim-frequency", "002, section 3 (trim at 1 m/s)", "trimmed frequency [Hz]", "10%", _hawkmoth_trim,
          fast=False, known_limitation=("002 prints no Fourier coefficients: the built-in hawkmoth's kinematics are "
-                                       "reconstructed from section 2.4's reference values (see its model file)")),
+                                       "reconstructed from section 2.4's reference values (see its model file)"),
+         band=BANDS["hawkmoth-trim-frequency"], tolerance_range=_relative(HAWKMOTH_TOLERANCE)),
 ]
 
 
@@ -610,11 +759,29 @@ def run_validation(ids=None, *, fast_only: bool = False, progress: Callable | No
             continue
         if progress:
             progress(case.id)
-        t0 = time.perf_counter()
-        paper, ours, passed, note = case.run(ctx)
-        out.append(CaseResult(case.id, case.source, case.quantity, _plain(paper), _plain(ours), case.tolerance,
-                              bool(passed), case.known_limitation, note, time.perf_counter() - t0))
+        out.append(run_case(case, ctx))
     return out
+
+
+def run_case(case: Case, ctx: Context | None = None) -> CaseResult:
+    """Run one case; the warnings raised on the way (also by cached analyses it uses) go to its result."""
+    ctx = Context() if ctx is None else ctx
+    ctx.start_case()
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        paper, ours, passed, note, *rest = case.run(ctx)
+    messages = list(ctx.warnings)
+    messages += [m for m in (str(w.message) for w in caught) if m not in messages]
+    value = _plain(rest[0]) if rest else None
+    value = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+    tol = None
+    if case.tolerance_range is not None and isinstance(_plain(paper), (int, float)):
+        tol = tuple(float(x) for x in sorted(case.tolerance_range(_plain(paper))))
+    return CaseResult(case.id, case.source, case.quantity, _plain(paper), _plain(ours), case.tolerance,
+                      bool(passed), case.known_limitation, note, time.perf_counter() - t0, case.band, value,
+                      tuple(messages), tol)
+
 
 
 def _plain(x):

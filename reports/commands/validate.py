@@ -1,4 +1,5 @@
-"""``flapstab validate [--json] [--case ID] [--fast]``: the validation suite against the source papers."""
+"""``flapstab validate [--json] [--case ID] [--fast] [--html FILE]``: the validation suite against the
+source papers."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ def add_parser(sub):
     p.add_argument("--case", action="append", metavar="ID", help="run only this case (repeatable)")
     p.add_argument("--fast", action="store_true", help="only the fast cases (those the test suite runs)")
     p.add_argument("--output", metavar="FILE", help="write the report to FILE (atomically)")
+    p.add_argument("--html", metavar="FILE",
+                   help="also write an HTML page with a figure of paper against ours for every case (atomically)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
@@ -23,25 +26,64 @@ def _fmt(x) -> str:
     return str(x)
 
 
+def band_text(r) -> str:
+    """``"ours / paper 0.609, band 0.55-0.7"`` for a known limitation, else ``""``."""
+    if r.band is None:
+        return ""
+    value = "not a number" if r.value is None else f"{r.value:.4g}"
+    return f"{r.band.measure} {value}, band {r.band.low:g} to {r.band.high:g}"
+
+
+def summary(results) -> str:
+    """One line: how many cases have each verdict."""
+    from stability.validation import STATUSES
+
+    counts = {s: sum(r.status == s for r in results) for s in STATUSES}
+    names = {"pass": "passed", "FAIL": "failed", "known limitation": "known limitations within their bands",
+             "newly passing": "known limitations newly passing"}
+    return ", ".join(f"{counts[s]} {names[s]}" for s in ("pass", "FAIL", "known limitation", "newly passing")) + (
+        f" (of {len(results)} cases)")
+
+
 def table(results) -> str:
-    """The validation table as text (also used in docs/validation.md)."""
+    """The validation table as text."""
     rows = [("id", "source", "quantity", "paper", "ours", "tolerance", "result")]
     for r in results:
-        verdict = "pass" if r.passed else ("known limitation" if r.known_limitation else "FAIL")
-        rows.append((r.id, r.source, r.quantity, _fmt(r.paper), _fmt(r.ours), r.tolerance, verdict))
+        rows.append((r.id, r.source, r.quantity, _fmt(r.paper), _fmt(r.ours), r.tolerance, r.status))
     widths = [min(max(len(row[i]) for row in rows), 48) for i in range(len(rows[0]))]
     lines = []
     for k, row in enumerate(rows):
         lines.append("  ".join(cell[:48].ljust(w) for cell, w in zip(row, widths)).rstrip())
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))
-    n_pass = sum(r.passed for r in results)
-    n_known = sum((not r.passed) and bool(r.known_limitation) for r in results)
-    n_fail = len(results) - n_pass - n_known
-    lines += ["", f"{n_pass} passed, {n_fail} failed, {n_known} known limitations (of {len(results)} cases)"]
-    notes = [f"- {r.id}: {r.note}" + (f" [known limitation: {r.known_limitation}]" if r.known_limitation and not r.passed else "")
-             for r in results]
+    lines += ["", summary(results)]
+    notes = []
+    for r in results:
+        note = f"- {r.id}: {r.note}"
+        if r.known_limitation:
+            note += f" [known limitation ({band_text(r)}): {r.known_limitation}]"
+            if r.status == "FAIL":
+                note += " OUTSIDE ITS BAND"
+            elif r.status == "newly passing":
+                note += " NOW PASSES: the label can be removed"
+        note += "".join(f" [warning: {w}]" for w in r.warnings)
+        notes.append(note)
     return "\n".join(lines + ["", "Notes"] + notes) + "\n"
+
+
+def _check_writable(path: str, flag: str) -> None:
+    """Refuse an output path that cannot be written before anything runs (a failed command writes nothing)."""
+    import os
+    from pathlib import Path
+
+    from models.errors import ModelFileError
+
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ModelFileError("is a directory; expected a file to write", file=path, key=flag)
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise ModelFileError("cannot be written (its folder does not exist or is not writable)", file=path, key=flag)
 
 
 def run(args) -> int:
@@ -50,6 +92,11 @@ def run(args) -> int:
 
     from ..cli import emit
 
+    for flag, path in (("--output", args.output), ("--html", args.html)):
+        if path:
+            _check_writable(path, flag)
+    if args.output and args.html and args.output == args.html:
+        raise ModelFileError("--output and --html name the same file", key="--html")
     progress = None
     if not args.quiet and sys.stderr.isatty():
         progress = lambda cid: print(f"flapstab validate: {cid} ...", file=sys.stderr)  # noqa: E731
@@ -57,10 +104,18 @@ def run(args) -> int:
         results = run_validation(args.case, fast_only=args.fast, progress=progress)
     except KeyError as exc:
         raise ModelFileError(str(exc.args[0]), key="--case") from None
+    for r in results:
+        for w in r.warnings:
+            print(f"flapstab: warning: {r.id}: {w}", file=sys.stderr)
     if args.json:
-        out = json.dumps({"format": VALIDATION_FORMAT, "cases": [r.as_dict() for r in results]}, indent=2) + "\n"
+        out = json.dumps({"format": VALIDATION_FORMAT, "summary": summary(results),
+                          "cases": [r.as_dict() for r in results]}, indent=2, allow_nan=False) + "\n"
     else:
         out = table(results)
+    if args.html:
+        from ..io import write_atomic
+        from ..validation_html import validation_html
+
+        write_atomic(args.html, validation_html(results))
     emit(out, args.output)
-    failed = [r for r in results if not r.passed and not r.known_limitation]
-    return 1 if failed else 0
+    return 1 if any(r.failed for r in results) else 0
