@@ -19,9 +19,16 @@ def fast_results():
     return run_validation(fast_only=True)
 
 
-def test_fast_cases_pass_or_are_known_limitations(fast_results):
-    bad = [r.id for r in fast_results if not r.passed and not r.known_limitation]
+def test_fast_cases_pass_or_are_known_limitations_within_their_bands(fast_results):
+    bad = [(r.id, r.value, r.band) for r in fast_results if r.failed]
     assert not bad
+
+
+def test_every_known_limitation_has_a_band_and_a_measured_number(fast_results):
+    assert all(c.band is not None for c in CASES if c.known_limitation)
+    for r in fast_results:
+        if r.known_limitation:
+            assert r.value is not None and r.band.low < r.band.high, r.id
 
 
 def test_enough_cases_pass_and_cover_the_papers(fast_results):
@@ -42,7 +49,83 @@ def test_case_ids_unique_and_sourced():
 @pytest.mark.slow
 def test_all_cases_pass_or_are_known_limitations():
     results = run_validation()
-    assert not [r.id for r in results if not r.passed and not r.known_limitation]
+    assert not [r.id for r in results if r.failed]
+
+
+def _fake(case_id, outcome, **changes):
+    """A copy of the case ``case_id`` whose run returns ``outcome``."""
+    from dataclasses import replace
+
+    case = next(c for c in CASES if c.id == case_id)
+    return replace(case, run=lambda ctx: outcome, **changes)
+
+
+def test_a_known_limitation_fails_outside_its_band_and_is_newly_passing_within_the_tolerance():
+    from stability.validation import run_case
+
+    case = next(c for c in CASES if c.id == "sun-xiong-2005-Mu")
+    lo, hi = case.band.low, case.band.high
+    inside = run_case(_fake(case.id, (2.389, 1.45, False, "", (lo + hi) / 2)))
+    assert inside.status == "known limitation" and not inside.failed
+    worse = run_case(_fake(case.id, (2.389, 0.5, False, "", lo - 0.05)))
+    assert worse.status == "FAIL" and worse.failed
+    better = run_case(_fake(case.id, (2.389, 2.0, False, "", hi + 0.05)))
+    assert better.failed  # moved out of its band, even towards the paper: it needs a look
+    no_number = run_case(_fake(case.id, (2.389, "nan", False, "", None)))
+    assert no_number.failed
+    passing = run_case(_fake(case.id, (2.389, 2.3, True, "", 0.96)))
+    assert passing.status == "newly passing" and not passing.failed
+    plain = run_case(_fake(case.id, (2.389, 1.45, False, ""), known_limitation=None, band=None))
+    assert plain.status == "FAIL"
+
+
+def test_cli_exit_1_when_a_known_limitation_leaves_its_band(monkeypatch, capsys):
+    from stability import validation as v
+
+    bad = _fake("sun-xiong-2005-Mu", (2.389, 0.1, False, "a note", 0.04))
+    monkeypatch.setattr(v, "CASES", [bad])
+    assert main(["validate", "--case", bad.id]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "OUTSIDE ITS BAND" in out and "band 0.55 to 0.7" in out
+
+
+def test_warnings_of_a_case_reach_its_notes_and_stderr(monkeypatch, capsys):
+    import warnings
+
+    from stability import validation as v
+
+    def run(ctx):
+        warnings.warn("a warning raised by the case")
+        ctx.get(("cached",), lambda: warnings.warn("a warning of a cached analysis") or 1.0)
+        return 1.0, 1.0, True, "note"
+
+    from dataclasses import replace
+
+    case = replace(CASES[0], run=run)
+    r = v.run_case(case)
+    assert set(r.warnings) == {"a warning raised by the case", "a warning of a cached analysis"}
+    monkeypatch.setattr(v, "CASES", [case])
+    assert main(["validate", "--case", case.id]) == 0
+    captured = capsys.readouterr()
+    assert "[warning: a warning raised by the case]" in captured.out
+    assert "a warning of a cached analysis" in captured.err
+
+
+def test_html_page_has_a_figure_per_case_with_bands(tmp_path, capsys):
+    page = tmp_path / "v.html"
+    ids = ["dragonfly-m-plus", "dragonfly-mode-set", "sun-xiong-2005-Mu"]
+    assert main(["validate", "--quiet", "--html", str(page), *[a for i in ids for a in ("--case", i)]]) == 0
+    text = page.read_text()
+    assert text.count("<svg") == len(ids)
+    for i in ids:
+        assert f'id="case-{i}"' in text
+    assert "known limitation" in text and "band 0.55 to 0.7" in text
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_html_to_an_unwritable_place_writes_nothing_and_exits_2(tmp_path, capsys):
+    assert main(["validate", "--case", "dragonfly-m-plus", "--html", str(tmp_path / "no" / "v.html")]) == 2
+    assert "--html" in capsys.readouterr().err
 
 
 def test_cli_json_document(capsys):
