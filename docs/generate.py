@@ -162,8 +162,15 @@ def generate(*, slow: bool = False, only=None, files=None, log=None) -> dict[Pat
     if wanted is not None:
         skip |= set(sections) - wanted
     runners = {name: cached(name) for name in sections}
+    paths = list(files or markdown_files())
+    # every marker and section checked before any section runs (a slow one may take minutes)
+    for path in paths:
+        for name, *_ in regions(path.read_text(encoding="utf-8"), file=str(path)):
+            if name not in sections:
+                raise MarkerError(f"{path.relative_to(ROOT)}: region {name!r} has no section in docs/scripts "
+                                  f"(known: {sorted(sections)})")
     out = {}
-    for path in files or markdown_files():
+    for path in paths:
         old = path.read_text(encoding="utf-8")
         active = [n for n, *_ in regions(old, file=str(path)) if n not in skip]
         new, _ = rewrite(old, runners, file=str(path.relative_to(ROOT)), only=set(active))

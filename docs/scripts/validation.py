@@ -7,6 +7,7 @@ minutes, most of it the two uvlm phase sweeps).
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Callable
 
 
 @lru_cache(maxsize=1)
@@ -44,6 +45,23 @@ def bands() -> str:
     return "\n".join(rows) + "\n"
 
 
+def cases_of(prefixes) -> Callable:
+    """A list of the cases whose source starts with one of ``prefixes``: paper, ours and verdict."""
+
+    def run() -> str:
+        lines = []
+        for r in results():
+            if r.source.startswith(prefixes):
+                line = f"- `{r.id}` ({r.quantity}): paper {_cell(r.paper)}, ours {_cell(r.ours)}; {r.status}"
+                if r.band is not None:
+                    now = "-" if r.value is None else f"{r.value:.4g}"
+                    line += f" ({r.band.measure} {now}, band {r.band.low:g} to {r.band.high:g})"
+                lines.append(line + ".")
+        return "\n".join(lines) + "\n"
+
+    return run
+
+
 def page() -> str:
     """docs/validation.html: the page of ``flapstab validate --html``."""
     from reports.validation_html import validation_html
@@ -51,5 +69,8 @@ def page() -> str:
     return validation_html(list(results()))
 
 
-SECTIONS = {"validation-table": table, "validation-bands": bands}
+SECTIONS = {"validation-table": table, "validation-bands": bands,
+            "validation-cases-004": cases_of(("004",)), "validation-cases-000": cases_of(("000",)),
+            "validation-cases-001": cases_of(("001",)), "validation-cases-003": cases_of(("003",)),
+            "validation-cases-sun-xiong": cases_of(("Sun & Xiong",)), "validation-cases-002": cases_of(("002",))}
 FILES = {"validation.html": page}
