@@ -1,7 +1,7 @@
 """docs/uvlm.md: the dragonfly with the ``uvlm`` backend at its defaults (trim, derivatives, step study,
 modes), as ``flapstab analyze dragonfly --backend uvlm`` reports them.
 
-Slow: about 1.5 minutes with numba on two threads, several minutes without. These sections are in
+Slow: several minutes (9 min without numba on a shared two-core machine). These sections are in
 ``SLOW_SECTIONS``: ``python docs/generate.py`` (and ``--check``, which CI runs) keeps their committed
 text; ``python docs/generate.py --slow`` recomputes them.
 """
