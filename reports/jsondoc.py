@@ -11,6 +11,7 @@ from stability.analysis import StabilityResult
 from stability.modes import Mode
 
 ANALYSIS_FORMAT = "flapstab-analysis/1"
+TRIM_FORMAT = "flapstab-trim/1"
 
 
 def _deg_or_hz(control: str, value: float) -> float:
@@ -43,6 +44,7 @@ def trim_document(tr: TrimResult, model: str, backend: str, warnings: list | Non
                   "M": float(tr.effectiveness[2, j] * per),
                   "unit": "N and N m per Hz" if c == "frequency" else "N and N m per deg"}
     return {
+        "format": TRIM_FORMAT,
         "model": model,
         "backend": backend,
         "converged": tr.converged,

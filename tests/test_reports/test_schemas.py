@@ -99,7 +99,7 @@ def test_sweep_with_a_failed_point():
     with contextlib.redirect_stdout(out):
         status = main(["sweep", "bumblebee", "--set", "body.mass=1e-4,1", "--json"])
     doc = json.loads(out.getvalue())
-    assert status in (0, 3)  # a sweep with failed points may say so in its exit status
+    assert status == 4  # some points failed, the others were analysed (README, exit statuses)
     assert [p["status"] for p in doc["points"]] == ["analysed", "failed"]
     check("sweep", doc)
 
