@@ -2,18 +2,39 @@
 
 The analysis returns data (:class:`ModalAnalysis`); ``reports`` renders it. python-control's
 ``damp()`` is not used: it reports damping 1 for unstable real poles.
+
+How far the eigenvalues can be trusted is part of the result. The matrix is scaled by a power of two
+and balanced (both exact in binary arithmetic, so the eigenvalues are unchanged) before LAPACK's
+``geev``; the first-order error bound of an eigenvalue is ``kappa eps ||A||_2`` with ``kappa`` the
+norm of its spectral projector (for a simple root ``1/|y^H x|`` of its unit left and right eigenvectors;
+Golub & Van Loan 2013, Matrix Computations, 4th ed., sections 7.2.2 and 7.2.4). Roots closer together
+than :data:`CLUSTER_TOLERANCE` ``||A||`` are examined together as one cluster: its mean is well
+conditioned even when its members are not, and its Jordan structure is read off the ordered complex
+Schur form (a cluster is defective when the strictly upper part of its diagonal block is not small).
+A defective neutral root is not stable: the response grows like a power of t. When an error bound
+reaches the real part it would have to decide (and the root is not confidently neutral), the stability
+verdict cannot be given and :class:`models.errors.AnalysisError` is raised.
 """
 
 from __future__ import annotations
 
+import html
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 
-#: roots with |lambda+| below this (per wingbeat) are "neutral"; far below any physical mode of a
-#: hovering insect (|lambda+| ~ 1e-2 .. 1) and far above round-off of a 4x4 eigenproblem (~1e-15)
+from models.errors import AnalysisError
+
+#: a root whose real part is zero within its round-off error bound is "neutral" when that bound is
+#: below this (per wingbeat): far below any physical mode of a hovering insect (|lambda+| ~ 1e-2 .. 1)
+#: and far above the round-off of a well-conditioned 4x4 eigenproblem (~1e-15); a larger bound that
+#: covers the real part leaves the sign to round-off (AnalysisError)
 NEUTRAL_TOLERANCE = 1e-8
+#: LAPACK's computed eigenvalues are exact for a matrix within a modest multiple of eps ||A|| of the
+#: given one (Anderson et al. 1999, LAPACK Users' Guide, section 4.8); 10 covers a 4x4 with margin
+BACKWARD_ERROR_FACTOR = 10.0
 #: relative size of Im(lambda) under which a root counts as real: eig returns a real double root as a
 #: pair with Im ~ sqrt(eps) |lambda|, so the threshold must sit above sqrt(eps) ~ 1.5e-8
 REAL_TOLERANCE = 1e-6
@@ -22,6 +43,30 @@ REAL_TOLERANCE = 1e-6
 #: Wu & Sun 2012 find the averaged model inaccurate for the hawkmoth at |lambda+|/2pi ~ 0.1)
 SLOW_MODE_RATIO = 0.1
 LN2 = np.log(2.0)
+EPS = np.finfo(float).eps
+#: roots closer than this fraction of ||A||_2 (balanced) form one cluster whose Jordan structure is
+#: examined. A defective k-fold root computed in double precision splits by about eps^(1/k) ||A||
+#: (a double root by 1.5e-8, a quadruple one by 1.2e-4 of ||A||; Golub & Van Loan 2013, section 7.2.2),
+#: so the cluster must reach above 1.2e-4; 1e-3 leaves a factor of ten. It is also the rank tolerance
+#: (relative to ||A||) of the Jordan-structure test.
+CLUSTER_TOLERANCE = 1e-3
+#: warn when an eigenvalue's error bound exceeds this fraction of |lambda| (fewer than about three
+#: significant digits): the mode table is then less precise than it prints
+ACCURACY_WARNING = 1e-3
+STATE_LABELS = ("u+", "w+", "q+", "theta")
+
+
+class ModalAnalysisWarning(UserWarning):
+    """Base of the warnings about the trustworthiness of a modal analysis."""
+
+
+class IllConditionedEigenvalueWarning(ModalAnalysisWarning):
+    """An eigenvalue is sensitive to round-off: its error bound exceeds 1e-3 of its size."""
+
+
+class DefectiveEigenvalueWarning(ModalAnalysisWarning):
+    """A repeated root has fewer independent eigenvectors than its multiplicity (a Jordan block):
+    the response contains t^k exp(lambda t) terms and the listed eigenvectors do not span its motion."""
 
 
 @dataclass(frozen=True)
@@ -29,6 +74,9 @@ class Mode:
     """One natural mode (a real root, or a complex pair listed once with both members).
 
     Times are in wingbeats (nondimensional) and, when the wingbeat frequency is known, seconds.
+    ``defective`` marks a member of a repeated root with fewer eigenvectors than its multiplicity
+    (``multiplicity``); ``condition_number`` and ``error_bound`` [per wingbeat] say how far round-off
+    can move the eigenvalue (for a member of a cluster: the cluster mean's bound plus its spread).
     """
 
     name: str
@@ -44,6 +92,10 @@ class Mode:
     frequency: float | None = None  # wingbeat frequency n [Hz] for the per-second values
     slow: bool = True
     slowness_ratio: float = 0.0
+    defective: bool = False
+    multiplicity: int = 1
+    condition_number: float = 1.0
+    error_bound: float = 0.0
 
     @property
     def eigenvalue(self) -> complex:
@@ -61,6 +113,18 @@ class Mode:
         """Eigenvalues [1/s], ``lambda = lambda+ n``."""
         return None if self.frequency is None else tuple(l * self.frequency for l in self.eigenvalues)
 
+    def eigenvalue_text(self) -> str:
+        """``re +- im i`` (a pair) or ``re`` (a real root), per wingbeat."""
+        ev = self.eigenvalue
+        return f"{ev.real:.5g} +- {abs(ev.imag):.5g}i" if len(self.eigenvalues) == 2 else f"{ev.real:.5g}"
+
+    def __repr__(self) -> str:
+        t = self.time_to_double_wingbeats or self.time_to_half_wingbeats
+        what = ("time to double" if self.time_to_double_wingbeats else "time to half") if t else ""
+        extra = f", {what} {t:.4g} wingbeats" if t else ""
+        flags = (", defective" if self.defective else "") + ("" if self.slow else ", not slow against the wingbeat")
+        return f"Mode({self.name!r}: lambda+ = {self.eigenvalue_text()} per wingbeat{extra}{flags})"
+
 
 @dataclass(frozen=True)
 class ModalAnalysis:
@@ -70,10 +134,24 @@ class ModalAnalysis:
     ----------
     A : ndarray (4, 4)
         Nondimensional system matrix (004, eq. 3).
+    eigenvalues : ndarray (4,) complex
+        Per wingbeat, largest real part first.
+    left_vectors, right_vectors : ndarray (4, 4) complex
+        Unit-norm left and right eigenvectors of ``A`` (columns), state (u+, w+, q+, theta).
     modes : tuple of Mode
         Ordered: unstable first (fastest growth first), then oscillatory, then real roots, faster first.
     frequency : float or None
         Wingbeat frequency n [Hz].
+    criteria : dict
+        Tolerances used to name the modes.
+    conditioning : dict
+        How far the eigenvalues can be trusted: ``matrix_norm`` (``||A||_2`` after balancing, per
+        wingbeat), ``condition_numbers`` and ``error_bounds`` [per wingbeat] of each eigenvalue (in the
+        order of ``eigenvalues``), ``clusters`` (roots closer than ``CLUSTER_TOLERANCE ||A||``: mean,
+        algebraic and geometric multiplicity, ``defective``, the mean's error bound), ``defective``
+        (any defective cluster) and ``trustworthy`` (every eigenvalue accurate to ``ACCURACY_WARNING``).
+    warnings : tuple of str
+        The messages of the :class:`ModalAnalysisWarning` warnings issued (also issued as warnings).
     """
 
     A: np.ndarray
@@ -83,25 +161,77 @@ class ModalAnalysis:
     modes: tuple
     frequency: float | None = None
     criteria: dict = field(default_factory=dict)
+    conditioning: dict = field(default_factory=dict)
+    warnings: tuple = ()
 
     @property
     def stable(self) -> bool:
-        """True when no mode grows."""
+        """True when no mode grows (a defective neutral root grows like a power of t: not stable)."""
         return all(m.stable for m in self.modes)
 
     @property
     def unstable_modes(self) -> list:
         return [m for m in self.modes if not m.stable]
 
+    @property
+    def defective(self) -> bool:
+        """Some repeated root has fewer eigenvectors than its multiplicity."""
+        return bool(self.conditioning.get("defective", False))
+
     def names(self) -> list:
         return [m.name for m in self.modes]
 
+    def _rows(self) -> list:
+        n = self.frequency
+        rows = []
+        for m in self.modes:
+            t2 = m.time_to_double_wingbeats or m.time_to_half_wingbeats
+            kind = "double" if m.time_to_double_wingbeats else "half"
+            rows.append((m.name, m.eigenvalue_text(),
+                         "" if n is None else (f"{m.eigenvalue.real * n:.4g} +- {abs(m.eigenvalue.imag) * n:.4g}i"
+                                               if len(m.eigenvalues) == 2 else f"{m.eigenvalue.real * n:.4g}"),
+                         f"{m.damping_ratio:.3g}",
+                         "" if m.period_wingbeats is None else f"{m.period_wingbeats:.4g}",
+                         "" if t2 is None else f"{kind} {t2:.4g}",
+                         ", ".join(f"{lab} {abs(v):.3g}" for lab, v in zip(STATE_LABELS, m.eigenvector))
+                         + (" (defective)" if m.defective else "")))
+        return rows
 
-def _mode(name, lams, vec, frequency):
+    _HEAD = ("mode", "lambda+ [per wingbeat]", "lambda [1/s]", "damping", "period [wingbeats]",
+             "time to double/half [wingbeats]", "|eigenvector| (unit norm)")
+
+    def __repr__(self) -> str:
+        verdict = "STABLE" if self.stable else "UNSTABLE"
+        lines = [f"ModalAnalysis: hover is {verdict}; eigenvalues lambda+ per wingbeat"
+                 + (f" (lambda = lambda+ n, n = {self.frequency:.4g} Hz)" if self.frequency else "")
+                 + "; state (u+, w+, q+, theta)"]
+        for name, ev, evs, zeta, per, t2, vec in self._rows():
+            lines.append(f"  {name:<28s} {ev:>24s}  damping {zeta:>7s}"
+                         + (f"  period {per} wingbeats" if per else "") + (f"  time to {t2} wingbeats" if t2 else ""))
+            lines.append(f"  {'':<28s} |v|: {vec}")
+        lines += [f"  warning: {w}" for w in self.warnings]
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        esc = html.escape
+        verdict = "STABLE" if self.stable else "UNSTABLE"
+        out = [f"<p><b>Hover is {verdict}</b>; eigenvalues &lambda;<sup>+</sup> per wingbeat"
+               + (f", &lambda; = &lambda;<sup>+</sup> n with n = {self.frequency:.4g} Hz" if self.frequency else "")
+               + "; state (u<sup>+</sup>, w<sup>+</sup>, q<sup>+</sup>, &theta;)</p>",
+               "<table>", "<tr>" + "".join(f"<th>{esc(h)}</th>" for h in self._HEAD) + "</tr>"]
+        for row in self._rows():
+            out.append("<tr>" + "".join(f"<td>{esc(str(c))}</td>" for c in row) + "</tr>")
+        out.append("</table>")
+        out += [f"<p>warning: {esc(w)}</p>" for w in self.warnings]
+        return "\n".join(out)
+
+
+def _mode(name, lams, vec, frequency, *, stable=None, defective=False, multiplicity=1, kappa=1.0, bound=0.0):
     lam = lams[0]
     mag = abs(lam)
     re, im = lam.real, abs(lam.imag)
-    stable = re < 0 or name == "neutral"
+    if stable is None:
+        stable = re < 0 or name == "neutral"
     zeta = (-re / mag) if mag > 0 else 0.0
     vec = vec / np.linalg.norm(vec)
     # fix the arbitrary complex phase: theta real positive when it exists, else the largest component
@@ -109,6 +239,8 @@ def _mode(name, lams, vec, frequency):
     vec = vec * (abs(vec[ref]) / vec[ref])
     rel = vec / vec[3] if ref == 3 else None
     ratio = mag / (2 * np.pi)
+    growth = re > 0 and not name.startswith(("neutral", "undetermined"))
+    decay = re < 0 and not name.startswith(("neutral", "undetermined"))
     return Mode(
         name=name,
         eigenvalues=tuple(lams),
@@ -116,14 +248,137 @@ def _mode(name, lams, vec, frequency):
         damping_ratio=float(zeta),
         natural_frequency=float(mag),
         period_wingbeats=float(2 * np.pi / im) if im > 0 else None,
-        time_to_double_wingbeats=float(LN2 / re) if re > 0 and name != "neutral" else None,
-        time_to_half_wingbeats=float(LN2 / -re) if re < 0 and name != "neutral" else None,
+        time_to_double_wingbeats=float(LN2 / re) if growth else None,
+        time_to_half_wingbeats=float(LN2 / -re) if decay else None,
         eigenvector=vec,
         relative_to_theta=rel,
         frequency=frequency,
         slow=bool(ratio <= SLOW_MODE_RATIO),
         slowness_ratio=float(ratio),
+        defective=bool(defective),
+        multiplicity=int(multiplicity),
+        condition_number=float(kappa),
+        error_bound=float(bound),
     )
+
+
+def _clusters(mu: np.ndarray, tol: float, own: np.ndarray) -> list:
+    """Single-link groups of the eigenvalues ``mu``: two roots are linked when they are closer than
+    ``tol`` and than twice the smaller of their error bounds ``own`` (index lists)."""
+    n = len(mu)
+    group = list(range(n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            dist = abs(mu[i] - mu[j])
+            if dist <= tol and dist <= 2.0 * min(own[i], own[j]):
+                gi, gj = group[i], group[j]
+                group = [gi if g == gj else g for g in group]
+    return [[i for i in range(n) if group[i] == g] for g in sorted(set(group))]
+
+
+def _cluster_structure(B: np.ndarray, idx: list, mu: np.ndarray, tol: float) -> dict:
+    """Jordan structure and conditioning of the cluster ``mu[idx]`` of the (scaled, balanced) ``B``.
+
+    The geometric multiplicity is ``n - rank(B - mean I)``; fewer eigenvectors than roots is a Jordan
+    block. The ordered complex Schur form ``B = Z T Z^H`` puts the cluster in ``T11`` (k x k); the strictly
+    upper part of ``T11`` (``coupling``, reported) is what a Jordan block leaves there. The norm of the
+    spectral projector, ``sqrt(1 + ||R||^2)`` with ``T11 R - R T22 = T12``, is the condition number of the
+    cluster mean (Golub & Van Loan 2013, section 7.2.4; for one simple root it equals ``1/|y^H x|``).
+    """
+    n, k = B.shape[0], len(idx)
+    centre = complex(np.mean(mu[idx]))
+    inner = max(abs(mu[i] - centre) for i in idx)
+    outer = min((abs(mu[j] - centre) for j in range(n) if j not in idx), default=inner + 1.0)
+    radius = 0.5 * (inner + outer)  # halfway between the cluster's edge and the nearest other root
+    T, Z, sdim = scipy.linalg.schur(B.astype(complex), output="complex", sort=lambda x: abs(x - centre) <= radius)
+    if sdim != k:  # the Schur form's eigenvalues regrouped differently: no block structure to read
+        return None
+    T11 = T[:k, :k]
+    if k < n:
+        R = scipy.linalg.solve_sylvester(T11, -T[k:, k:], T[:k, k:])
+        pnorm = float(np.sqrt(1.0 + np.linalg.norm(R, 2) ** 2))
+    else:
+        pnorm = 1.0
+    coupling = float(np.linalg.norm(np.triu(T11, 1))) if k > 1 else 0.0
+    mean = complex(np.trace(T11) / k)
+    # geometric multiplicity: singular values of B - mean I below round-off (sqrt(eps) ||B||, the
+    # accuracy of a computed double root) or below the cluster's own spread count as zero
+    spread = max(abs(mu[i] - mean) for i in idx)
+    rank_tol = max(np.sqrt(EPS) * np.linalg.norm(B, 2), 2.0 * spread)
+    geometric = n - int(np.linalg.matrix_rank(B - mean * np.eye(n), tol=rank_tol))
+    return {"mean": mean, "projector_norm": pnorm, "coupling": coupling, "geometric": geometric}
+
+
+def _eigenproblem(A: np.ndarray, neutral_tolerance: float):
+    """Eigenvalues, eigenvectors and their trustworthiness (see the module docstring)."""
+    n = A.shape[0]
+    with np.errstate(invalid="ignore"):  # scipy casts gebal's whole output array to int; only part is used
+        Bal, T = scipy.linalg.matrix_balance(A, permute=True, scale=True)  # Bal = T^-1 A T, T exact powers of two
+    big = float(np.max(np.abs(Bal)))
+    # then an exact power-of-two scaling keeps LAPACK's norms and products away from overflow
+    # (balancing first: scaling the unbalanced matrix would push its small entries into the subnormals)
+    expo = int(np.frexp(big)[1]) if big > 0 else 0
+    B = np.ldexp(Bal, -expo)
+    scale = float(np.ldexp(1.0, expo))  # A = scale * T B T^-1
+    mu, yl, xr = scipy.linalg.eig(B, left=True, right=True)
+    norm_b = float(np.linalg.norm(B, 2))
+    with np.errstate(divide="ignore"):
+        kappa = 1.0 / np.abs(np.sum(yl.conj() * xr, axis=0))  # unit vectors: 1/|y^H x|
+    tol = max(neutral_tolerance / scale, CLUSTER_TOLERANCE * norm_b)
+    own = BACKWARD_ERROR_FACTOR * kappa * EPS * norm_b  # first-order bound of each root on its own
+    # roots that round-off can move into one another (closer than twice the smaller of their own bounds,
+    # and than the cluster tolerance) are examined together; the others are resolved, each on its own
+    groups = _clusters(mu, tol, own)
+    info = [None] * n
+    clusters = []
+    for idx in groups:
+        k = len(idx)
+        if k == 1:
+            i = idx[0]
+            bound = own[i]
+            info[i] = {"cluster": len(clusters), "bound": bound, "defective": False, "k": 1, "kappa": kappa[i]}
+            clusters.append({"eigenvalue": complex(mu[i]) * scale, "algebraic_multiplicity": 1,
+                             "geometric_multiplicity": 1, "defective": False, "error_bound": float(bound * scale)})
+            continue
+        st = _cluster_structure(B, idx, mu, tol)
+        if st is None:  # no separable block: fall back to each root's own bound
+            groups += [[i] for i in idx]
+            continue
+        spread = max(abs(mu[i] - st["mean"]) for i in idx)
+        geometric = st["geometric"]
+        defective = bool(geometric is None or geometric < k)
+        # round-off cannot separate the members: each can sit anywhere within the cluster's spread
+        # around its mean, whose own bound is the projector's
+        bound = BACKWARD_ERROR_FACTOR * st["projector_norm"] * EPS * norm_b + spread
+        for i in idx:
+            info[i] = {"cluster": len(clusters), "bound": bound, "defective": defective, "k": k, "kappa": kappa[i],
+                       "mean": st["mean"] * scale}
+        clusters.append({"eigenvalue": st["mean"] * scale, "algebraic_multiplicity": k,
+                         "geometric_multiplicity": geometric if geometric is not None else k,
+                         "defective": defective, "error_bound": float(bound * scale)})
+    lam = mu * scale
+    # eigenvectors of A itself: x_A = T x_B, y_A = T^-T y_B, each back to unit norm
+    vr = T @ xr
+    vl = np.linalg.solve(T.T, yl)
+    vr = vr / np.linalg.norm(vr, axis=0)
+    vl = vl / np.linalg.norm(vl, axis=0)
+    for d in info:
+        d["bound"] = float(d["bound"] * scale)
+    return lam, vl, vr, info, clusters, norm_b * scale
+
+
+def _decide(lam: complex, d: dict, neutral_tolerance: float) -> str:
+    """``'neutral'``, ``'stable'``, ``'unstable'`` or ``'undetermined'`` for one root (or its cluster).
+
+    A root is neutral when its real part is zero within its error bound and that bound is below
+    ``neutral_tolerance``; when the bound is larger and covers the real part, round-off decides the
+    sign: undetermined. (The members of a defective cluster are ill-determined, its mean is not: the
+    mean's real part is used, for every cluster round-off cannot resolve.)
+    """
+    re = d["mean"].real if d["k"] > 1 else lam.real
+    if abs(re) <= d["bound"]:
+        return "neutral" if d["bound"] <= neutral_tolerance else "undetermined"
+    return "stable" if re < 0 else "unstable"
 
 
 def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tolerance: float = NEUTRAL_TOLERANCE,
@@ -136,13 +391,45 @@ def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tole
         Nondimensional system matrix, eigenvalues per wingbeat.
     frequency : float, optional
         Wingbeat frequency n [Hz], for values per second (``lambda = lambda+ n``).
+
+    Raises
+    ------
+    AnalysisError
+        When round-off can change the sign of a root's real part (its error bound reaches it and the
+        root is not confidently neutral): the stability verdict cannot be given in double precision.
+
+    Warns
+    -----
+    DefectiveEigenvalueWarning
+        A repeated root is defective (a Jordan block); a defective neutral root makes the hover unstable.
+    IllConditionedEigenvalueWarning
+        An eigenvalue's error bound exceeds :data:`ACCURACY_WARNING` of its size.
     """
     A = np.asarray(A, dtype=float)
     if A.shape != (4, 4) or not np.all(np.isfinite(A)):
         raise ValueError(f"system matrix must be a finite 4x4 array; got shape {A.shape}")
-    lam, vl, vr = scipy.linalg.eig(A, left=True, right=True)
+    lam, vl, vr, info, clusters, norm_a = _eigenproblem(A, neutral_tolerance)
+    if not np.all(np.isfinite(lam)):
+        raise AnalysisError(f"the eigenvalues of the system matrix overflow double precision (largest entry "
+                            f"{np.max(np.abs(A)):.3g}); check the derivatives and the reference scales")
     order = np.argsort(-lam.real, kind="stable")
     lam, vl, vr = lam[order], vl[:, order], vr[:, order]
+    info = [info[i] for i in order]
+    for d in info:
+        d.setdefault("mean", None)
+        if d["mean"] is None:
+            d["mean"] = 0j
+    verdicts = [_decide(complex(l), d, neutral_tolerance) for l, d in zip(lam, info)]
+    bad = [i for i, v in enumerate(verdicts) if v == "undetermined"]
+    if bad and "unstable" not in verdicts:
+        i = max(bad, key=lambda k: info[k]["bound"])
+        raise AnalysisError(
+            f"the stability cannot be decided in double precision: round-off can move the real part of "
+            f"{len(bad)} of the 4 eigenvalues across zero (e.g. {complex(lam[i]):.4g} per wingbeat, error bound "
+            f"{info[i]['bound']:.2g}, condition number {info[i]['kappa']:.2g}; ||A|| = {norm_a:.3g}, largest "
+            f"|lambda+| {np.max(np.abs(lam)):.3g}): the system matrix is too badly scaled or too close to a "
+            "repeated root; check the derivatives and the mass and inertia")
+
     used = np.zeros(len(lam), bool)
     complex_modes, reals = [], []
     for i, l in enumerate(lam):
@@ -154,41 +441,91 @@ def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tole
             cand = [j for j in range(len(lam)) if not used[j]]
             j = min(cand, key=lambda k: abs(lam[k] - np.conj(l)))
             used[j] = True
-            top = l if l.imag > 0 else lam[j]
-            vec = vr[:, i] if l.imag > 0 else vr[:, j]
-            complex_modes.append(((top, np.conj(top)), vec))
+            top, k = (l, i) if l.imag > 0 else (lam[j], j)
+            complex_modes.append(((top, np.conj(top)), vr[:, k], k))
         else:
-            reals.append((complex(l.real, 0.0), vr[:, i].real.astype(complex) if abs(l.imag) == 0 else vr[:, i]))
+            reals.append((complex(l.real, 0.0), vr[:, i].real.astype(complex) if abs(l.imag) == 0 else vr[:, i], i))
+
+    def extra(k):
+        d = info[k]
+        return {"defective": d["defective"], "multiplicity": d["k"], "kappa": d["kappa"], "bound": d["bound"]}
+
     modes = []
-    for (top, bottom), vec in complex_modes:
-        if abs(top.real) <= neutral_tolerance:
-            name = "neutral"
+    for (top, bottom), vec, k in complex_modes:
+        if verdicts[k] == "undetermined":
+            name = "undetermined oscillatory"
+        elif verdicts[k] == "neutral":
+            name = "neutral (defective)" if info[k]["defective"] else "neutral"
         else:
-            name = "unstable oscillatory" if top.real > 0 else "stable oscillatory"
-        modes.append(_mode(name, (top, bottom), vec, frequency))
-    stable_real = sorted([r for r in reals if r[0].real < -neutral_tolerance], key=lambda r: -abs(r[0].real))
-    for l, vec in reals:
-        if abs(l) <= neutral_tolerance:
-            modes.append(_mode("neutral", (l,), vec, frequency))
-        elif l.real > 0:
-            modes.append(_mode("unstable divergence", (l,), vec, frequency))
-    for k, (l, vec) in enumerate(stable_real):
-        if len(stable_real) == 1:
-            name = "stable subsidence"
-        elif k == 0:
-            name = "stable fast subsidence"
-        elif k == len(stable_real) - 1:
-            name = "stable slow subsidence"
+            name = "unstable oscillatory" if verdicts[k] == "unstable" else "stable oscillatory"
+        modes.append(_mode(name, (top, bottom), vec, frequency, stable=verdicts[k] in ("stable", "neutral")
+                           and not (verdicts[k] == "neutral" and info[k]["defective"]), **extra(k)))
+    # equal real roots (one cluster) share a name; fast/slow by the cluster's decay rate
+    stable_clusters = sorted({info[k]["cluster"] for _, _, k in reals if verdicts[k] == "stable"},
+                             key=lambda c: -abs(clusters[c]["eigenvalue"].real))
+    for l, vec, k in reals:
+        v = verdicts[k]
+        if v == "neutral":
+            defective = info[k]["defective"]
+            modes.append(_mode("neutral (defective)" if defective else "neutral", (l,), vec, frequency,
+                               stable=not defective, **extra(k)))
+        elif v == "unstable":
+            modes.append(_mode("unstable divergence", (l,), vec, frequency, stable=False, **extra(k)))
+        elif v == "undetermined":
+            modes.append(_mode("undetermined real root", (l,), vec, frequency, stable=False, **extra(k)))
         else:
-            name = "stable subsidence"
-        modes.append(_mode(name, (l,), vec, frequency))
+            pos = stable_clusters.index(info[k]["cluster"])
+            if len(stable_clusters) == 1:
+                name = "stable subsidence"
+            elif pos == 0:
+                name = "stable fast subsidence"
+            elif pos == len(stable_clusters) - 1:
+                name = "stable slow subsidence"
+            else:
+                name = "stable subsidence"
+            modes.append(_mode(name, (l,), vec, frequency, stable=True, **extra(k)))
     # unstable first (fastest growth first), then oscillatory before real, faster decay first
     modes.sort(key=lambda m: (m.stable, m.stable and len(m.eigenvalues) == 1,
                               -abs(m.eigenvalue.real) if m.stable else -m.eigenvalue.real))
+
+    messages = []
+    for c in clusters:
+        if c["defective"]:
+            ev = c["eigenvalue"]
+            neutral = abs(ev.real) <= neutral_tolerance
+            messages.append((DefectiveEigenvalueWarning,
+                             f"the root {ev:.4g} per wingbeat is repeated {c['algebraic_multiplicity']} times with "
+                             f"only {c['geometric_multiplicity']} independent eigenvector(s) (a Jordan block): "
+                             + ("the response grows like a power of t, so the hover is not stable"
+                                if neutral else "the response has t^k exp(lambda t) terms the mode shapes do not show")))
+    for i in bad:  # only reached when another root is unstable: the verdict stands, this root's sign does not
+        messages.append((IllConditionedEigenvalueWarning,
+                         f"the sign of the real part of the eigenvalue {complex(lam[i]):.4g} per wingbeat is within its "
+                         f"round-off error bound {info[i]['bound']:.2g}: it is listed as undetermined"))
+    inaccurate = [(complex(l), d) for l, d in zip(lam, info)
+                  if not d["defective"] and d["bound"] > ACCURACY_WARNING * max(abs(l), neutral_tolerance)]
+    for l, d in inaccurate:
+        messages.append((IllConditionedEigenvalueWarning,
+                         f"the eigenvalue {l:.4g} per wingbeat is ill-conditioned (condition number {d['kappa']:.2g}, "
+                         f"error bound {d['bound']:.2g}): fewer than three significant digits are reliable"))
+    for cls, msg in messages:
+        warnings.warn(msg, cls, stacklevel=2)
+    conditioning = {
+        "matrix_norm": norm_a,
+        "condition_numbers": [float(d["kappa"]) for d in info],
+        "error_bounds": [float(d["bound"]) for d in info],
+        "clusters": clusters,
+        "defective": any(c["defective"] for c in clusters),
+        "trustworthy": not inaccurate,
+        "method": "power-of-two scaling and balancing, LAPACK geev; bounds kappa eps ||A||_2 "
+                  "(Golub & Van Loan 2013, sections 7.2.2 and 7.2.4)",
+    }
     criteria = {
         "neutral_tolerance": neutral_tolerance,
         "real_tolerance": real_tolerance,
+        "cluster_tolerance": CLUSTER_TOLERANCE,
         "slow_mode_ratio": SLOW_MODE_RATIO,
         "slow_mode_criterion": "|lambda+| / (2 pi) <= %.2g (modal rate small against the flapping circular frequency)" % SLOW_MODE_RATIO,
     }
-    return ModalAnalysis(A, lam, vl, vr, tuple(modes), frequency, criteria)
+    return ModalAnalysis(A, lam, vl, vr, tuple(modes), frequency, criteria, conditioning,
+                         tuple(msg for _, msg in messages))
