@@ -31,6 +31,25 @@ FALLBACK_EVALUATIONS = 60  # backend calls the least-squares fallback may spend
 #: hovering needs the cycle-mean force coefficient m g / (rho U^2 S_t / 2) of a flapping wing, 0.5-3 for
 #: insects (004's dragonfly 1.44); outside this band the inputs are almost surely in the wrong units
 FORCE_COEFFICIENT_BAND = (0.02, 20.0)
+#: every reference scale and nondimensional parameter (U, S_t, rho U^2 S_t/2, its moment, t_w, m+, I_y+,
+#: g+) must lie within 10^-LOG10_SCALE_LIMIT .. 10^LOG10_SCALE_LIMIT: the derivatives and the system
+#: matrix multiply and divide them once or twice more, and double precision ends at about 1e+-308
+LOG10_SCALE_LIMIT = 100.0
+
+try:  # the ranges the model format itself enforces, where the loader exposes them
+    from models.loader import KINEMATIC_RANGES
+except ImportError:
+    #: the model format's ranges of the kinematic parameters a trim moves (models/loader.py):
+    #: ``key: (low, high, low_open, high_open)`` [deg]; a trimmed state outside them is one the format
+    #: refuses in a file, and the aerodynamic models (e.g. the dickinson1999 fit, 0-90 deg) are not
+    #: defined there
+    KINEMATIC_RANGES = {
+        "stroke_plane_angle": (-90.0, 180.0, False, False),
+        "stroke_amplitude": (0.0, 180.0, True, False),
+        "mean_stroke_angle": (-90.0, 90.0, False, False),
+        "aoa_downstroke": (0.0, 90.0, False, False),
+        "aoa_upstroke": (0.0, 90.0, False, False),
+    }
 
 
 class TrimWarning(UserWarning):
@@ -152,6 +171,7 @@ def trim(flyer: Flyer, backend: Backend | str = "quasi-steady", controls=None, *
     residual = {"X": float(res[0]), "Z": float(res[1]), "M": float(res[2])}
     if not converged:
         raise _failure(flyer, controls, values, res, scale, it, reason, J)
+    _check_domain(flyer, current, controls, values, res, it, J)
     J = control_effectiveness(backend, current, controls, state)
     _warn_post_stall(flyer, controls, J)
     return TrimResult(current, controls, values, offsets, residual, loads, J, it,
@@ -231,20 +251,116 @@ def _least_squares(backend, flyer, controls, state, offsets, scale):
     return sol.x, res, loads
 
 
-def _check_force_level(flyer: Flyer) -> None:
-    """Refuse inputs whose hover needs an impossible force coefficient (a unit slip, usually)."""
-    from .scales import ReferenceScales
+def _log_scales(flyer: Flyer) -> dict:
+    """log10 of the reference scales of :class:`derivatives.scales.ReferenceScales`, summed from the
+    logs of the inputs so that no product can overflow or underflow on the way (004, text after eq. 3)."""
+    lg = math.log10
+    first = flyer.wings[0]
+    S = sum(w.area for w in flyer.wings)
+    parts = {"2 Phi": 2.0 * first.kinematics.stroke_amplitude, "n": flyer.frequency, "r2": first.planform.r2,
+             "R": first.length, "S_t": S, "c": first.mean_chord, "rho": flyer.environment.air_density,
+             "m": flyer.body.mass, "g": flyer.environment.gravity, "I_y": flyer.body.pitch_inertia}
+    bad = [k for k, v in parts.items() if not (math.isfinite(v) and v > 0)]
+    if bad:  # an area that underflowed to zero, say: no scale can be formed
+        return {"unrepresentable": bad}
+    L = {k: lg(v) for k, v in parts.items()}
+    out = {"U": L["2 Phi"] + L["n"] + L["r2"] + L["R"], "S_t": L["S_t"], "t_w": -L["n"]}
+    out["force"] = lg(0.5) + L["rho"] + 2 * out["U"] + L["S_t"]
+    out["moment"] = out["force"] + L["c"]
+    out["m+"] = L["m"] - (lg(0.5) + L["rho"] + out["U"] + L["S_t"] + out["t_w"])
+    out["I_y+"] = L["I_y"] - (out["moment"] + 2 * out["t_w"])
+    out["g+"] = L["g"] + out["t_w"] - out["U"]
+    out["weight"] = L["m"] + L["g"]
+    return out
 
-    sc = ReferenceScales.from_flyer(flyer)
-    need = flyer.weight / sc.force
+
+def _check_force_level(flyer: Flyer) -> None:
+    """Refuse inputs whose hover needs an impossible force coefficient (a unit slip, usually), and
+    inputs whose reference scales double precision cannot carry through the analysis.
+
+    Computed from logarithms, so that extreme but finite inputs (a frequency of 1e300 Hz, a wing
+    length of 1e-300 m) give this message rather than an overflow or a division by zero.
+    """
+    L = _log_scales(flyer)
+    units = ("check the units of body.mass [kg], pitch_inertia [kg m^2], wings[i].length and mean_chord [m], "
+             "stroke_amplitude [deg] and frequency [Hz]")
+    if "unrepresentable" in L:
+        raise TrimError(f"the reference scales of {flyer.name!r} cannot be formed in double precision "
+                        f"({', '.join(L['unrepresentable'])} not a positive finite number): {units}",
+                        controls={}, residual=None, iterations=0, reason="reference scales out of range")
+    log_need = L["weight"] - L["force"]
     lo, hi = FORCE_COEFFICIENT_BAND
-    if not lo <= need <= hi:
+    if not math.log10(lo) <= log_need <= math.log10(hi):
         raise TrimError(
-            f"hovering {flyer.name!r} needs a cycle-mean force coefficient m g / (rho U^2 S_t / 2) = {need:.3g}, "
-            f"outside the {lo:g}-{hi:g} any flapping wing can give (insects 0.5-3): check the units of body.mass "
-            "[kg], wings[i].length and mean_chord [m], stroke_amplitude [deg] and frequency [Hz] "
-            f"(U = {sc.U_ref:.3g} m/s, S_t = {sc.S_ref:.3g} m^2, m g = {flyer.weight:.3g} N)",
+            f"hovering {flyer.name!r} needs a cycle-mean force coefficient m g / (rho U^2 S_t / 2) = "
+            f"{_pow10(log_need)}, outside the {lo:g}-{hi:g} any flapping wing can give (insects 0.5-3): {units} "
+            f"(U = {_pow10(L['U'])} m/s, S_t = {_pow10(L['S_t'])} m^2, m g = {_pow10(L['weight'])} N)",
             controls={}, residual=None, iterations=0, reason="implausible force level")
+    out = {k: v for k, v in L.items() if abs(v) > LOG10_SCALE_LIMIT}
+    if out:
+        raise TrimError(
+            f"the reference scales of {flyer.name!r} are outside what the analysis can carry in double precision "
+            f"(10^+-{LOG10_SCALE_LIMIT:g}): " + ", ".join(f"{k} = {_pow10(v)}" for k, v in out.items()) + f"; {units}",
+            controls={}, residual=None, iterations=0, reason="reference scales out of range")
+
+
+def _pow10(log10_value: float) -> str:
+    """A number given by its log10, printed as a float when it is one and as a power of ten otherwise."""
+    if abs(log10_value) < 300:
+        return f"{10.0 ** log10_value:.3g}"
+    return f"10^{log10_value:.1f}"
+
+
+def _outside(value_deg: float, rng: tuple) -> bool:
+    lo, hi, lo_open, hi_open = rng
+    return value_deg < lo or value_deg > hi or (lo_open and value_deg == lo) or (hi_open and value_deg == hi)
+
+
+def _range_text(rng: tuple) -> str:
+    lo, hi, lo_open, hi_open = rng
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'} deg"
+
+
+def domain_violations(flyer: Flyer) -> list:
+    """Kinematic parameters of ``flyer`` outside the ranges the model format allows (:data:`KINEMATIC_RANGES`).
+
+    Returns
+    -------
+    list of dict
+        ``{"pair", "key", "value_deg", "range"}`` each (``pair`` is the wing pair's index).
+    """
+    out = []
+    for i, w in enumerate(flyer.wings):
+        k = w.kinematics
+        values = {"stroke_plane_angle": k.stroke_plane_angle, "stroke_amplitude": k.stroke_amplitude}
+        if hasattr(k, "aoa_downstroke"):  # parametric kinematics carry the angles the format bounds
+            values.update(mean_stroke_angle=k.mean_stroke_angle, aoa_downstroke=k.aoa_downstroke,
+                          aoa_upstroke=k.aoa_upstroke)
+        for key, v in values.items():
+            rng = KINEMATIC_RANGES.get(key)
+            if rng is not None and _outside(math.degrees(v), rng):
+                out.append({"pair": i, "key": key, "value_deg": math.degrees(v), "range": _range_text(rng)})
+    return out
+
+
+def _check_domain(flyer: Flyer, trimmed: Flyer, controls, values, res, it, J) -> None:
+    """A trimmed state outside the format's ranges is a trim failure: the format refuses that state in a
+    file, the aerodynamic coefficient fits are not defined there, and derivatives about it would be an
+    extrapolation reported as a result."""
+    before = {(v["pair"], v["key"]) for v in domain_violations(flyer)}
+    bad = [v for v in domain_violations(trimmed) if (v["pair"], v["key"]) not in before]
+    if not bad:
+        return
+    names = [w.name for w in trimmed.wings]
+    others = [c for c in ("stroke_amplitude", "frequency", "aoa_mean") if c not in controls][:2]
+    what = "; ".join(f"{names[v['pair']]} {v['key']} = {v['value_deg']:.4g} deg, outside {v['range']}" for v in bad)
+    raise TrimError(
+        f"trim of {flyer.name!r} converged to a state the model format does not allow: {what} (controls "
+        + ", ".join(_display(c, x) for c, x in zip(controls, values))
+        + "). The trim found no hover inside the model's domain with these controls; try other trim controls "
+        f"(e.g. {' or '.join(others)} for the vertical force) or other starting kinematics",
+        controls=dict(zip(controls, values)), residual={"X": float(res[0]), "Z": float(res[1]), "M": float(res[2])},
+        iterations=it, reason="trimmed state outside the model format's ranges", effectiveness=J)
 
 
 def _display(control: str, value: float) -> str:

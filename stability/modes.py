@@ -357,14 +357,34 @@ def _eigenproblem(A: np.ndarray, neutral_tolerance: float):
                          "geometric_multiplicity": geometric if geometric is not None else k,
                          "defective": defective, "error_bound": float(bound * scale)})
     lam = mu * scale
-    # eigenvectors of A itself: x_A = T x_B, y_A = T^-T y_B, each back to unit norm
-    vr = T @ xr
-    vl = np.linalg.solve(T.T, yl)
-    vr = vr / np.linalg.norm(vr, axis=0)
-    vl = vl / np.linalg.norm(vl, axis=0)
+    # eigenvectors of A itself: x_A = T x_B, y_A = T^-T y_B (T^-T: the same pattern, reciprocal entries)
+    inv_t = np.divide(1.0, T, out=np.zeros_like(T), where=T != 0)
+    vr = _unit_columns(T, xr)
+    vl = _unit_columns(inv_t, yl)
     for d in info:
         d["bound"] = float(d["bound"] * scale)
     return lam, vl, vr, info, clusters, norm_b * scale
+
+
+def _unit_columns(T: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``T @ X`` with unit-norm columns, for ``T`` a permuted diagonal of powers of two, formed without
+    overflow: balancing factors can reach 2^+-1000, so each column is rescaled by an exact power of two
+    before the product is taken."""
+    rows, cols = np.nonzero(T)
+    d = np.zeros(T.shape[0])
+    src = np.zeros(T.shape[0], int)
+    d[rows], src[rows] = T[rows, cols], cols
+    md, ed = np.frexp(d)
+    Y = np.empty_like(X, dtype=complex)
+    for k in range(X.shape[1]):
+        x = X[src, k]
+        mag = np.abs(x)
+        ex = np.where(mag > 0, np.frexp(np.where(mag > 0, mag, 1.0))[1], np.iinfo(np.int32).min // 2)
+        top = int(np.max(ed + ex))
+        shift = np.clip(ed - top, -2000, 0)
+        y = np.ldexp(md * x.real, shift) + 1j * np.ldexp(md * x.imag, shift)
+        Y[:, k] = y / np.linalg.norm(y)
+    return Y
 
 
 def _decide(lam: complex, d: dict, neutral_tolerance: float) -> str:
@@ -406,8 +426,14 @@ def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tole
         An eigenvalue's error bound exceeds :data:`ACCURACY_WARNING` of its size.
     """
     A = np.asarray(A, dtype=float)
-    if A.shape != (4, 4) or not np.all(np.isfinite(A)):
-        raise ValueError(f"system matrix must be a finite 4x4 array; got shape {A.shape}")
+    if A.shape != (4, 4):
+        raise ValueError(f"system matrix must be a 4x4 array; got shape {A.shape}")
+    if not np.all(np.isfinite(A)):
+        # finite derivatives and mass or inertia parameters whose quotients overflow
+        raise AnalysisError("the system matrix is not finite (an entry overflowed double precision): check the "
+                            "derivatives and m+, Iy+, g+")
+    if frequency is not None and not (np.isfinite(frequency) and frequency > 0 and np.isfinite(1.0 / frequency)):
+        raise AnalysisError(f"wingbeat frequency {frequency!r} Hz cannot convert per-wingbeat values to seconds")
     lam, vl, vr, info, clusters, norm_a = _eigenproblem(A, neutral_tolerance)
     if not np.all(np.isfinite(lam)):
         raise AnalysisError(f"the eigenvalues of the system matrix overflow double precision (largest entry "
@@ -487,6 +513,15 @@ def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tole
     # unstable first (fastest growth first), then oscillatory before real, faster decay first
     modes.sort(key=lambda m: (m.stable, m.stable and len(m.eigenvalues) == 1,
                               -abs(m.eigenvalue.real) if m.stable else -m.eigenvalue.real))
+
+    for m in modes:  # every number a report prints must be finite
+        vals = [m.natural_frequency, m.period_wingbeats, m.time_to_double_wingbeats, m.time_to_half_wingbeats]
+        if frequency is not None:
+            vals += [m.natural_frequency * frequency] + [None if v is None else v / frequency for v in vals[1:4]]
+        if not all(v is None or np.isfinite(v) for v in vals) or not np.all(np.isfinite(m.eigenvector)):
+            raise AnalysisError(f"the {m.name} mode (lambda+ = {m.eigenvalue_text()} per wingbeat) has a time, rate or "
+                                "eigenvector beyond double precision (per wingbeat or per second): check the "
+                                "derivatives, m+, Iy+, g+ and the wingbeat frequency")
 
     messages = []
     for c in clusters:

@@ -22,6 +22,7 @@ decoupled heave subsidence and the pitch-surge cubic whose constant term ``g+ M_
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -29,6 +30,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from derivatives.estimator import NAMES
+from models.errors import AnalysisError
 
 from .system import system_matrix
 
@@ -138,8 +140,22 @@ def _values(derivatives: dict, m_plus: float, Iy_plus: float, g_plus: float) -> 
 
 
 def _evaluate(expr, values: tuple) -> float:
-    """``expr`` at ``values`` (the order of :func:`_values`), compiled once per expression."""
-    return float(_compiled(expr)(*values))
+    """``expr`` at ``values`` (the order of :func:`_values`), compiled once per expression.
+
+    Raises
+    ------
+    AnalysisError
+        When the value is beyond double precision (the coefficients are products of up to five
+        derivatives and parameters: finite inputs of 1e60 and more can overflow).
+    """
+    try:
+        v = float(_compiled(expr)(*values))
+    except (OverflowError, ZeroDivisionError):
+        v = float("nan")
+    if not math.isfinite(v):
+        raise AnalysisError("a coefficient of the characteristic polynomial is beyond double precision for these "
+                            "derivatives and m+, Iy+, g+: check their values")
+    return v
 
 
 @lru_cache(maxsize=64)
