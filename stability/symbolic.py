@@ -1,7 +1,7 @@
 """Symbolic analysis of the nondimensional system matrix (004, eq. 3) with sympy.
 
-The characteristic polynomial ``det(lambda I - A)`` in the derivative symbols ``X_u ... M_q`` (the
-nondimensional derivatives ``X_u+ ...``) and ``m_plus``, ``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``,
+The characteristic polynomial ``det(lam I - A)`` (``lam``: the eigenvalue, per wingbeat) in the derivative
+symbols ``X_u ... M_q`` (the nondimensional derivatives ``X_u+ ...``) and ``m_plus``, ``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``,
 ``g+``); the Routh-Hurwitz conditions of the quartic; and the approximate literal factors of hover
 (a decoupled heave root and the cubic of the u-q-theta motion), with their error against the exact
 roots.
@@ -38,7 +38,9 @@ from .system import system_matrix
 #: absolute for coefficients below 1 in size and relative above (numpy.poly goes through the
 #: eigenvalues, so it carries ~1e-15 round-off on the O(1e-3..1) coefficients of a hover matrix)
 POLY_MATCH_TOLERANCE = 1e-10
-LAMBDA = "lambda"
+#: name of the eigenvalue symbol in the printed polynomial: not ``lambda``, a Python keyword that
+#: ``sympy.sympify`` cannot read back
+LAMBDA = "lam"
 
 
 @lru_cache(maxsize=1)
@@ -127,9 +129,9 @@ def _printed() -> tuple:
     sp, *_ = _symbols()
     coeffs = characteristic_coefficients()
     # highest power first (sympy's printer orders the terms its own way)
-    powers = ("lambda**3", "lambda**2", "lambda", "")
+    powers = (f"{LAMBDA}**3", f"{LAMBDA}**2", LAMBDA, "")
     tex_powers = (r"\lambda^{3}", r"\lambda^{2}", r"\lambda", "")
-    poly_str = " + ".join(["lambda**4"] + [f"({c})*{p}" if p else f"({c})" for c, p in zip(coeffs[1:], powers)])
+    poly_str = " + ".join([f"{LAMBDA}**4"] + [f"({c})*{p}" if p else f"({c})" for c, p in zip(coeffs[1:], powers)])
     poly_tex = " + ".join([r"\lambda^{4}"] + [rf"\left({sp.latex(c)}\right){p}" for c, p in zip(coeffs[1:], tex_powers)])
     return (poly_str, poly_tex, tuple(str(c) for c in coeffs), tuple(str(e) for _, e in routh_hurwitz_conditions()),
             tuple(str(c) for c in hover_factors()[1]))
@@ -171,7 +173,8 @@ class SymbolicAnalysis:
     Attributes
     ----------
     polynomial, latex : str
-        ``det(lambda I - A)``, highest power first, as a sympy-parsable string and as LaTeX.
+        ``det(lam I - A)``, highest power first, as a string ``sympy.sympify`` reads back (symbol ``lam``,
+        the eigenvalue per wingbeat) and as LaTeX (``\\lambda``).
     coefficients : tuple of str
         ``1, a3, a2, a1, a0`` as expressions (sympy ``str``), highest power first.
     coefficient_values : ndarray (5,)

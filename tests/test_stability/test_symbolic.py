@@ -131,3 +131,23 @@ def test_hover_cubic_expression():
     expected = (1, -(_S("X_u") / m + _S("M_q") / Iy), (_S("X_u") * _S("M_q") - _S("X_q") * _S("M_u")) / (m * Iy),
                 g * _S("M_u") / Iy)
     assert all(sp.simplify(c - e) == 0 for c, e in zip(cubic, expected))
+
+
+def test_printed_polynomial_reads_back_with_sympify():
+    """The printed polynomial must parse with sympy.sympify (a symbol named after a Python keyword does
+    not) and be the characteristic polynomial: its roots are the eigenvalues of the numeric matrix."""
+    from stability.symbolic import LAMBDA
+
+    rng = np.random.default_rng(7)
+    d = _random_derivs(rng)
+    sa = symbolic_analysis(d, M, I, G)
+    expr = sp.sympify(sa.polynomial)
+    names = {s.name for s in expr.free_symbols}
+    assert names == set(NAMES) | {"m_plus", "Iy_plus", "g_plus", LAMBDA}
+    subs = {sp.Symbol(k): v for k, v in d.items()} | {sp.Symbol("m_plus"): M, sp.Symbol("Iy_plus"): I,
+                                                      sp.Symbol("g_plus"): G}
+    lam = sp.Symbol(LAMBDA)
+    poly = sp.Poly(expr.subs(subs), lam)
+    # the numeric polynomial's coefficients against numpy.poly of the matrix (an independent route
+    # through the eigenvalues; round-off ~1e-15 on O(1) coefficients)
+    assert np.allclose([float(c) for c in poly.all_coeffs()], np.poly(system_matrix(d, M, I, G)), rtol=0, atol=1e-12)
