@@ -142,3 +142,46 @@ def test_control_needs_a_flyer():
     t = DerivativeTable("t", "s", PlusReference(10.0, 4.0, 0.13), Derivatives({k: -0.1 for k in NAMES}))
     with pytest.raises(AnalysisError, match="derivative table"):
         control_analysis(analyze_table(t))
+
+
+def test_statespace_of_a_bare_matrix_has_no_dummy_input():
+    """Without B there is nothing to drive: no inputs at all (a zero input column would make every
+    step response silently zero)."""
+    from stability.system import to_statespace
+
+    A = np.diag([-0.5, -0.2, -0.1, -0.05])
+    sys = to_statespace(A)
+    assert sys.ninputs == 0 and list(sys.state_labels) == ["u+", "w+", "q+", "theta"]
+
+
+def test_statespace_of_an_analysis_takes_b_from_the_control_derivatives(bee):
+    """The inputs are the trimmed flyer's controls, labelled; a step in stroke amplitude must raise the
+    lift: Z is positive down, so w+ first falls (w+' = Z_Phi+/m+ < 0 at t = 0+, the physics of a larger
+    stroke), and the response is not identically zero."""
+    import control
+
+    from stability import analyze
+    from stability.system import to_statespace
+
+    r = analyze(bee)
+    sys = to_statespace(r)
+    assert list(sys.input_labels) == list(CONTROL_INPUTS)
+    j = list(CONTROL_INPUTS).index("stroke_amplitude")
+    t = np.linspace(0.0, 0.5, 51)  # wingbeats: short against the slowest mode (tens of wingbeats)
+    resp = control.forced_response(sys, t, np.vstack([np.ones_like(t) if k == j else np.zeros_like(t)
+                                                      for k in range(sys.ninputs)]))
+    w = np.asarray(resp.states)[1]
+    assert w[-1] < 0 and np.max(np.abs(w)) > 0
+    # the dimensional system's B is the SI control derivatives over m and I_y
+    sd = to_statespace(r, dimensional=True)
+    assert sd.ninputs == len(CONTROL_INPUTS) and np.all(np.isfinite(sd.B))
+
+
+def test_statespace_of_a_derivative_table_needs_b(write_model, table_text):
+    from stability import analyze
+    from stability.system import to_statespace
+
+    r = analyze(write_model(table_text, "table.toml"))
+    with pytest.raises(AnalysisError, match="pass the input matrix B"):
+        to_statespace(r)
+    assert to_statespace(r.A, np.eye(4)[:, :1], inputs=["delta"]).input_labels == ["delta"]
