@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
+import pytest
 import scipy.linalg
 
+from models.errors import AnalysisError
 from stability import analyze_modes, system_matrix
+from stability.modes import DefectiveEigenvalueWarning, IllConditionedEigenvalueWarning
 
 ROUND_OFF = 1e-10  # eigenvalues of a well-conditioned 4x4 matrix
 
@@ -59,13 +63,22 @@ def test_neutral_and_repeated_roots():
     A = _blocks([[0.0]], _osc(0.0, 0.3), [[-0.1]])
     ma = analyze_modes(A)
     assert sorted(ma.names()) == ["neutral", "neutral", "stable subsidence"]
+    # a semisimple double root (diagonal: two eigenvectors each): equal roots share a name, the faster
+    # pair is "fast", the slower "slow"; nothing is defective
     rep = analyze_modes(np.diag([-0.2, -0.2, -0.05, -0.05]))
     assert sorted(rep.names()) == ["stable fast subsidence", "stable fast subsidence",
-                                   "stable slow subsidence", "stable subsidence"] or len(rep.modes) == 4
+                                   "stable slow subsidence", "stable slow subsidence"]
+    assert rep.stable and not rep.defective
+    assert [c["geometric_multiplicity"] for c in rep.conditioning["clusters"]] == [2, 2]
     # defective double root: Jordan block; eig returns a near-parallel pair with tiny imaginary parts
     J = np.array([[-0.1, 1.0, 0, 0], [0, -0.1, 0, 0], [0, 0, -0.3, 0], [0, 0, 0, -0.02]])
-    mj = analyze_modes(J)
-    assert len(mj.modes) == 4 and all("subsidence" in n for n in mj.names())
+    with pytest.warns(DefectiveEigenvalueWarning, match="Jordan block"):
+        mj = analyze_modes(J)
+    assert mj.names() == ["stable fast subsidence", "stable subsidence", "stable subsidence",
+                          "stable slow subsidence"]
+    # a decaying Jordan block still decays (t exp(-0.1 t)): stable, but flagged
+    assert mj.stable and mj.defective
+    assert [m.defective for m in mj.modes] == [False, True, True, False]
 
 
 def test_eigenvector_relative_to_theta():
@@ -101,3 +114,102 @@ def test_statespace_export_named_states():
     sys = to_statespace(A)
     assert list(sys.state_labels) == ["u+", "w+", "q+", "theta"]
     assert np.allclose(np.sort_complex(np.linalg.eigvals(sys.A)), np.sort_complex(np.linalg.eigvals(A)))
+
+
+# -- trust in the eigenvalues ------------------------------------------------------------------------
+
+M_PLUS, IY_PLUS, G_PLUS = 10.98, 4.18, 0.1315  # 004, section 2.1
+
+
+def _d(**values):
+    d = dict.fromkeys(["X_u", "X_w", "X_q", "Z_u", "Z_w", "Z_q", "M_u", "M_w", "M_q"], 0.0)
+    d.update(values)
+    return d
+
+
+def test_all_zero_derivatives_are_a_defective_neutral_root_not_stable():
+    """With every derivative zero, 004 eq. 3 leaves q' = 0, theta' = q, u' = -g+ theta: from q(0) = q0,
+    theta = q0 t and u = -g+ q0 t^2 / 2 grow without bound. A has rank 2 (rows u and theta), so the
+    fourfold zero root has two eigenvectors: a Jordan structure, not four neutral modes."""
+    A = system_matrix(_d(), M_PLUS, IY_PLUS, G_PLUS)
+    assert np.linalg.matrix_rank(A) == 2
+    with pytest.warns(DefectiveEigenvalueWarning, match="not stable"):
+        ma = analyze_modes(A)
+    assert not ma.stable and ma.defective
+    assert set(ma.names()) == {"neutral (defective)"}
+    (cl,) = ma.conditioning["clusters"]
+    assert cl["algebraic_multiplicity"] == 4 and cl["geometric_multiplicity"] == 2
+
+
+def test_semisimple_neutral_roots_stay_stable():
+    """A zero root and a purely imaginary pair, each simple: bounded motion (neutrally stable)."""
+    ma = analyze_modes(_blocks([[0.0]], _osc(0.0, 0.3), [[-0.1]]))
+    assert ma.stable and not ma.defective
+
+
+def test_badly_scaled_matrix_raises_instead_of_a_confident_verdict():
+    """M_u+ = 1e300: the u-q-theta cubic (module docstring of stability.symbolic) has the term
+    -(X_q+ M_u+)/(m+ Iy+) lambda, of size 2e297 lambda, so two roots are +-i 4.7e148 (to leading order,
+    sqrt(-X_q+ M_u+/(m+ Iy+)) with X_q+ = -0.1) while the others are O(1): double precision
+    (eps ||A|| ~ 1e133) cannot resolve them or the sign of any real part."""
+    d = _d(X_u=-1.2, X_q=-0.1, Z_w=-1.1, M_u=1e300, M_q=-0.9)
+    A = system_matrix(d, M_PLUS, IY_PLUS, G_PLUS)
+    with pytest.raises(AnalysisError, match="cannot be decided in double precision"):
+        analyze_modes(A)
+    big = np.sqrt(0.1 * 1e300 / (M_PLUS * IY_PLUS))
+    assert np.isclose(np.max(np.abs(np.linalg.eigvals(A))), big, rtol=1e-3)  # the leading-order estimate
+
+
+def test_huge_pitch_inertia_is_not_called_stable(bee_text, write_model):
+    """The bumblebee with pitch_inertia = 1e6 kg m^2 (Iy+ ~ 4e15): the pitch row of A falls to 1e-16 and
+    the pendulum-like pair shrinks to |lambda+| ~ 2e-8 with a real part ~ 1e-14 - far below the old
+    absolute neutral threshold, which called it neutral and the hover STABLE. The pair's eigenvectors
+    are well conditioned, so the sign is meaningful. Reference: the eigenvalues of the same matrix in
+    50-digit arithmetic (mpmath), an independent eigen-solver."""
+    import warnings
+
+    mpmath = pytest.importorskip("mpmath")
+    from models import load_model
+    from stability import analyze
+
+    flyer = load_model(write_model(bee_text.replace("pitch_inertia = 2.3e-9", "pitch_inertia = 1e6")))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the step study of this absurd flyer is not the point here
+        r = analyze(flyer)
+    with mpmath.workdps(50):
+        exact = [complex(e) for e in mpmath.eig(mpmath.matrix(np.asarray(r.A).tolist()))[0]]
+    slow = max(exact, key=lambda e: e.real)
+    assert abs(slow) < 1e-6 and slow.real > 0  # the premise: a very slow, growing pair
+    osc = [m for m in r.modal.modes if len(m.eigenvalues) == 2]
+    assert [m.name for m in osc] == ["unstable oscillatory"] and not r.modal.stable
+    # its real part within its own error bound of the 50-digit value, and that bound below the real part
+    assert abs(osc[0].eigenvalue.real - slow.real) <= osc[0].error_bound < abs(slow.real)
+
+
+def test_condition_numbers_of_a_normal_and_a_non_normal_matrix():
+    """A symmetric matrix has orthogonal eigenvectors: every eigenvalue condition number is 1. For
+    [[a, c], [0, b]] the condition number of each root is sqrt(1 + (c/(a-b))^2) (Golub & Van Loan,
+    section 7.2.2: 1/|y^H x| with unit vectors)."""
+    sym = np.array([[-0.5, 0.1, 0, 0], [0.1, -0.3, 0, 0], [0, 0, -0.2, 0.05], [0, 0, 0.05, -0.1]])
+    ma = analyze_modes(sym)
+    assert np.allclose(ma.conditioning["condition_numbers"], 1.0, atol=1e-12)
+    a, b, c = -0.5, -0.4, 30.0
+    T = np.array([[a, c, 0, 0], [0, b, 0, 0], [0, 0, -0.2, 0], [0, 0, 0, -0.05]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IllConditionedEigenvalueWarning)  # kappa ~ 300: three digits hold
+        mt = analyze_modes(T)
+    k = dict(zip(np.round(mt.eigenvalues.real, 6), mt.conditioning["condition_numbers"]))
+    # balancing changes the basis, not the eigenvalues: the bound uses the balanced matrix, whose
+    # condition numbers can only be smaller
+    assert k[-0.5] <= math.sqrt(1 + (c / (a - b)) ** 2) * (1 + 1e-9)
+    assert mt.conditioning["trustworthy"]
+
+
+def test_repr_and_html_name_the_units_and_escape():
+    ma = analyze_modes(_blocks(_osc(0.3, 0.2), [[-0.5]], [[-0.05]]), frequency=40.0)
+    text = repr(ma)
+    assert "per wingbeat" in text and "u+, w+, q+, theta" in text and "stable oscillatory" in text
+    html_text = ma._repr_html_()
+    assert html_text.count("<tr>") == 1 + len(ma.modes) and "&lambda;" in html_text
+    assert "<script>" not in ma.__class__(ma.A, ma.eigenvalues, ma.left_vectors, ma.right_vectors, ma.modes,
+                                          warnings=("<script>",))._repr_html_()
