@@ -108,3 +108,76 @@ def test_normal_hover_trim_raises_no_post_stall_warning(bee):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         trim(bee, "quasi-steady")
+
+
+# -- inputs the format accepts but no hover analysis can use ------------------------------------------
+
+@pytest.mark.parametrize("old, new", [("frequency = 155", "frequency = 1e300"),
+                                      ("length = 13.2e-3", "length = 1e-300"),
+                                      ("mass = 175e-6", "mass = 1e-300"),
+                                      ("mean_chord = 4.01e-3", "mean_chord = 1e300")])
+def test_extreme_finite_inputs_give_a_trim_error_not_an_overflow(bee_text, write_model, old, new):
+    """Each value is positive and finite, so the loader accepts it; the hover force coefficient
+    m g / (rho U^2 S_t/2) it implies is ~1e-600 or ~1e+900 (U^2 overflows or underflows in floats):
+    the check must say so instead of raising OverflowError or ZeroDivisionError."""
+    from models import load_model
+
+    flyer = load_model(write_model(bee_text.replace(old, new)))
+    with pytest.raises(TrimError, match="force coefficient") as info:
+        trim(flyer, "quasi-steady")
+    assert info.value.reason == "implausible force level"
+
+
+def test_scales_beyond_double_precision_are_refused(bee_text, write_model):
+    """frequency 1e60 Hz with a 1e-60 m wing keeps U and the force coefficient ordinary, but t_w = 1e-60 s
+    makes I_y+ = I_y / (rho U^2 S_t c t_w^2 / 2) ~ 1e126 (products of it overflow later)."""
+    from models import load_model
+
+    text = bee_text.replace("frequency = 155", "frequency = 1e60").replace("length = 13.2e-3", "length = 13.2e-63")
+    text = text.replace("mean_chord = 4.01e-3", "mean_chord = 4.01e-63").replace("mass = 175e-6", "mass = 175e-132")
+    text = text.replace("root = [0.0, 0.0, -2.0e-3]", "root = [0.0, 0.0, -2.0e-63]")
+    with pytest.raises(TrimError, match="I_y\\+") as info:
+        trim(load_model(write_model(text)), "quasi-steady")
+    assert info.value.reason == "reference scales out of range"
+
+
+def test_trimmed_upstroke_angle_outside_the_format_is_a_trim_failure():
+    """The built-in pantala trims (mean_stroke_angle, aoa_mean, aoa_difference) to aoa_mean 18.9 deg and
+    aoa_difference 54.6 deg: an upstroke angle of attack of 18.9 - 54.6/2 = -8.4 deg, which the model
+    format rejects in a file ([0, 90] deg)."""
+    from models import load_model
+
+    with pytest.raises(TrimError, match=r"aoa_upstroke = -8\.\d+ deg, outside \[0, 90\] deg") as info:
+        trim(load_model("pantala"), "quasi-steady")
+    assert info.value.reason == "trimmed state outside the model format's ranges"
+    # the trim itself converged: the residuals carried are at the tolerances
+    assert abs(info.value.residual["Z"]) < 1e-6 * load_model("pantala").weight
+
+
+def test_trimmed_stroke_amplitude_beyond_180_deg_is_a_trim_failure(bee_text, write_model):
+    """Three times the bee's mass, trimmed by stroke amplitude: lift ~ Phi^2 at fixed angle of attack,
+    so the amplitude must grow by about sqrt(3) from 116 deg, to ~200 deg: beyond the format's 180."""
+    from models import load_model
+
+    text = bee_text.replace("mass = 175e-6", "mass = 525e-6") + (
+        '\n[trim]\ncontrols = ["stroke_amplitude", "mean_stroke_angle", "aoa_difference"]\n')
+    with pytest.raises(TrimError, match=r"stroke_amplitude = 1\d\d(\.\d+)? deg, outside \(0, 180\] deg"):
+        trim(load_model(write_model(text)), "quasi-steady")
+
+
+def test_domain_ranges_agree_with_the_loader(bee_text, write_model):
+    """The ranges the trim enforces are the ones the loader enforces: each limit itself loads, a step
+    beyond it is refused by the loader."""
+    from derivatives.trim import KINEMATIC_RANGES
+    from models import ModelFileError, load_model
+
+    base = {"stroke_plane_angle": "6", "stroke_amplitude": "116", "mean_stroke_angle": "0",
+            "aoa_downstroke": "30", "aoa_upstroke": "30"}
+    for key, (lo, hi, lo_open, hi_open) in KINEMATIC_RANGES.items():
+        old = f"{key} = {base[key]}\n"
+        assert old in bee_text
+        for limit, is_open, beyond in ((lo, lo_open, lo - 0.5), (hi, hi_open, hi + 0.5)):
+            if not is_open:
+                load_model(write_model(bee_text.replace(old, f"{key} = {limit}\n")))
+            with pytest.raises(ModelFileError):
+                load_model(write_model(bee_text.replace(old, f"{key} = {beyond}\n")))
