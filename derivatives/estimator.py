@@ -21,6 +21,9 @@ from .scales import ReferenceScales
 ROWS = ("X", "Z", "M")
 COLS = ("u", "w", "q")
 NAMES = tuple(f"{r}_{c}" for r in ROWS for c in COLS)
+#: SI units of the dimensional derivatives (forces per m/s and per rad/s, moments the same times m)
+DIMENSIONAL_UNITS = {"X_u": "N s/m", "X_w": "N s/m", "X_q": "N s", "Z_u": "N s/m", "Z_w": "N s/m", "Z_q": "N s",
+                     "M_u": "N s", "M_w": "N s", "M_q": "N m s"}
 #: Default nondimensional step. Small enough that the O(h^2) truncation of the central difference is
 #: well under the 1% step-study threshold for the quasi-steady model (the step study shows it, ~1e-4),
 #: large enough that backend round-off and the 1e-12 induced-velocity convergence (relative error
@@ -75,6 +78,40 @@ class Derivatives:
             raise KeyError(f"unknown derivative(s) {sorted(unknown)}; expected {list(NAMES)}")
         nd = dict(self.nondimensional, **values)
         return Derivatives(nd, None, None, self.step, self.controls)
+
+    def _table_rows(self) -> list:
+        """``(name, nondimensional, dimensional, SI unit, step-study change)`` per derivative."""
+        rows = []
+        for r in ROWS:
+            for c in COLS:
+                k = f"{r}_{c}"
+                dim = None if self.dimensional is None else self.dimensional.get(k)
+                ss = None if self.step_study is None else self.step_study.get(k)
+                rows.append((k, self.nondimensional[k], dim, DIMENSIONAL_UNITS[k] if dim is not None else "", ss))
+        return rows
+
+    def __repr__(self) -> str:
+        lines = ["Derivatives at hover (nondimensional: forces over rho U^2 S_t/2, moments over rho U^2 S_t c/2, "
+                 "u and w over U, q over 1/t_w"
+                 + (f"; central differences, step {self.step:g}" if self.step else "") + ")",
+                 f"  {'':6s} {'nondim':>11s} {'dimensional':>13s} {'unit':<8s} {'step study':>10s}"]
+        for k, nd, dim, unit, ss in self._table_rows():
+            lines.append(f"  {k:<6s} {nd:11.5g} {'' if dim is None else f'{dim:13.5g}':>13s} {unit:<8s} "
+                         f"{'' if ss is None else f'{ss:10.2e}':>10s}")
+        for c, v in self.controls.items():
+            lines.append(f"  control {c}: X {v['X']:.4g}, Z {v['Z']:.4g}, M {v['M']:.4g} (nondimensional, per rad)")
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        import html
+
+        head = ("derivative", "nondimensional", "dimensional", "unit", "step study (relative change)")
+        out = ["<table>", "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"]
+        for k, nd, dim, unit, ss in self._table_rows():
+            cells = (k, f"{nd:.5g}", "" if dim is None else f"{dim:.5g}", unit, "" if ss is None else f"{ss:.2e}")
+            out.append("<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in cells) + "</tr>")
+        out.append("</table>")
+        return "\n".join(out)
 
 
 def _relative_change(full: np.ndarray, half: np.ndarray) -> np.ndarray:

@@ -60,6 +60,25 @@ class StabilityResult:
     def modes(self):
         return self.modal.modes
 
+    def _summary(self) -> list:
+        lines = [f"StabilityResult: {self.model} ({'derivative table' if self.backend is None else self.backend + ' backend'})"]
+        if self.trim is not None:
+            lines.append("  trim: " + ", ".join(
+                f"{c} = {v:.4g} Hz" if c == "frequency" else f"{c} = {np.degrees(v):.4g} deg"
+                for c, v in zip(self.trim.controls, self.trim.values)) + f" ({self.trim.iterations} iterations)")
+        ref = self.reference
+        lines.append(f"  m+ = {ref.m_plus:.4g}, Iy+ = {ref.Iy_plus:.4g}, g+ = {ref.g_plus:.4g}")
+        return lines
+
+    def __repr__(self) -> str:
+        return "\n".join(self._summary() + ["  " + line for line in repr(self.modal).splitlines()])
+
+    def _repr_html_(self) -> str:
+        import html
+
+        head = "<br>".join(html.escape(line.strip()) for line in self._summary())
+        return f"<p>{head}</p>\n{self.modal._repr_html_()}\n{self.derivatives._repr_html_()}"
+
 
 def analyze_table(table: DerivativeTable) -> StabilityResult:
     """Modal analysis of a derivative table (no trim, no backend)."""
