@@ -36,6 +36,13 @@ FORCE_COEFFICIENT_BAND = (0.02, 20.0)
 #: matrix multiply and divide them once or twice more, and double precision ends at about 1e+-308
 LOG10_SCALE_LIMIT = 100.0
 
+#: parameters whose range is a physical limit, not only the model's domain: beyond a 180-deg stroke the
+#: left and right wings would pass through each other. A trim outside these is a TrimError; outside
+#: the other ranges (angles of attack, stroke angles) it is a TrimDomainWarning, since such kinematics
+#: exist (001's literal root pitch gives a negative upstroke angle of attack; pantala.toml, DOUBT) but
+#: the aerodynamic fits (dickinson1999: 0-90 deg) are extrapolated there
+HARD_LIMITS = ("stroke_amplitude",)
+
 try:  # the ranges the model format itself enforces, where the loader exposes them
     from models.loader import KINEMATIC_RANGES
 except ImportError:
@@ -54,6 +61,12 @@ except ImportError:
 
 class TrimWarning(UserWarning):
     """The trim converged, but to a state a user should look at (e.g. a post-stall branch)."""
+
+
+class TrimDomainWarning(TrimWarning):
+    """The trim converged to kinematics outside the ranges the model format allows (e.g. a negative
+    upstroke angle of attack): the aerodynamic model is extrapolated there, so the derivatives and
+    modes about this hover are too. ``TrimResult.domain_violations`` lists them."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +93,9 @@ class TrimResult:
         Backend state evaluations used.
     converged : bool
     wall_s : float
+    domain_violations : tuple of dict
+        Trimmed kinematic parameters outside the model format's ranges (see :func:`domain_violations`),
+        each warned about with :class:`TrimDomainWarning`; empty for a trim inside the domain.
     """
 
     flyer: Flyer
@@ -94,6 +110,7 @@ class TrimResult:
     converged: bool = True
     wall_s: float = 0.0
     message: str = ""
+    domain_violations: tuple = ()
 
 
 def _scales(flyer: Flyer) -> np.ndarray:
@@ -171,11 +188,12 @@ def trim(flyer: Flyer, backend: Backend | str = "quasi-steady", controls=None, *
     residual = {"X": float(res[0]), "Z": float(res[1]), "M": float(res[2])}
     if not converged:
         raise _failure(flyer, controls, values, res, scale, it, reason, J)
-    _check_domain(flyer, current, controls, values, res, it, J)
+    outside = _check_domain(flyer, current, controls, values, res, it, J)
     J = control_effectiveness(backend, current, controls, state)
     _warn_post_stall(flyer, controls, J)
     return TrimResult(current, controls, values, offsets, residual, loads, J, it,
-                      getattr(backend, "evaluations", 0) - n0, converged, time.perf_counter() - t0)
+                      getattr(backend, "evaluations", 0) - n0, converged, time.perf_counter() - t0,
+                      domain_violations=outside)
 
 
 def _newton(backend, flyer, controls, state, offsets, res, loads, J, scale, tol, max_iterations):
@@ -343,24 +361,33 @@ def domain_violations(flyer: Flyer) -> list:
     return out
 
 
-def _check_domain(flyer: Flyer, trimmed: Flyer, controls, values, res, it, J) -> None:
-    """A trimmed state outside the format's ranges is a trim failure: the format refuses that state in a
-    file, the aerodynamic coefficient fits are not defined there, and derivatives about it would be an
-    extrapolation reported as a result."""
+def _check_domain(flyer: Flyer, trimmed: Flyer, controls, values, res, it, J) -> tuple:
+    """Trimmed kinematics outside the format's ranges: a TrimError beyond a physical limit
+    (:data:`HARD_LIMITS`), else a :class:`TrimDomainWarning`; returns the violations."""
     before = {(v["pair"], v["key"]) for v in domain_violations(flyer)}
     bad = [v for v in domain_violations(trimmed) if (v["pair"], v["key"]) not in before]
     if not bad:
-        return
+        return ()
     names = [w.name for w in trimmed.wings]
     others = [c for c in ("stroke_amplitude", "frequency", "aoa_mean") if c not in controls][:2]
-    what = "; ".join(f"{names[v['pair']]} {v['key']} = {v['value_deg']:.4g} deg, outside {v['range']}" for v in bad)
-    raise TrimError(
-        f"trim of {flyer.name!r} converged to a state the model format does not allow: {what} (controls "
-        + ", ".join(_display(c, x) for c, x in zip(controls, values))
-        + "). The trim found no hover inside the model's domain with these controls; try other trim controls "
-        f"(e.g. {' or '.join(others)} for the vertical force) or other starting kinematics",
-        controls=dict(zip(controls, values)), residual={"X": float(res[0]), "Z": float(res[1]), "M": float(res[2])},
-        iterations=it, reason="trimmed state outside the model format's ranges", effectiveness=J)
+
+    def describe(vs):
+        return "; ".join(f"{names[v['pair']]} {v['key']} = {v['value_deg']:.4g} deg, outside {v['range']}" for v in vs)
+
+    settings = ", ".join(_display(c, x) for c, x in zip(controls, values))
+    hard = [v for v in bad if v["key"] in HARD_LIMITS]
+    if hard:
+        raise TrimError(
+            f"trim of {flyer.name!r} converged to kinematics no wing can fly: {describe(hard)} (controls {settings}). "
+            f"Try other trim controls (e.g. {' or '.join(others)} for the vertical force) or other starting kinematics",
+            controls=dict(zip(controls, values)), residual={"X": float(res[0]), "Z": float(res[1]), "M": float(res[2])},
+            iterations=it, reason="trimmed state beyond a physical limit", effectiveness=J)
+    warnings.warn(
+        f"trim of {flyer.name!r} converged outside the model format's ranges: {describe(bad)} (controls {settings}); "
+        "the aerodynamic model is extrapolated there, and so are the derivatives and modes about this hover. "
+        f"Other trim controls (e.g. {' or '.join(others)}) may find a hover inside the ranges",
+        TrimDomainWarning, stacklevel=3)
+    return tuple(bad)
 
 
 def _display(control: str, value: float) -> str:

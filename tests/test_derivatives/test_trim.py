@@ -4,6 +4,7 @@ quasi-steady backend to the trim tolerances (1e-9 of the weight, 1e-9 m g c)."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -141,28 +142,45 @@ def test_scales_beyond_double_precision_are_refused(bee_text, write_model):
     assert info.value.reason == "reference scales out of range"
 
 
-def test_trimmed_upstroke_angle_outside_the_format_is_a_trim_failure():
+def test_trimmed_upstroke_angle_outside_the_format_is_flagged():
     """The built-in pantala trims (mean_stroke_angle, aoa_mean, aoa_difference) to aoa_mean 18.9 deg and
     aoa_difference 54.6 deg: an upstroke angle of attack of 18.9 - 54.6/2 = -8.4 deg, which the model
-    format rejects in a file ([0, 90] deg)."""
+    format rejects in a file ([0, 90] deg). Such a wing exists (001's root pitch read literally gives a
+    negative upstroke angle), but the dickinson1999 fit is extrapolated there: a loud warning and a
+    field of the result, not a silent trim."""
+    import warnings
+
+    from derivatives.trim import TrimDomainWarning
     from models import load_model
 
-    with pytest.raises(TrimError, match=r"aoa_upstroke = -8\.\d+ deg, outside \[0, 90\] deg") as info:
-        trim(load_model("pantala"), "quasi-steady")
-    assert info.value.reason == "trimmed state outside the model format's ranges"
-    # the trim itself converged: the residuals carried are at the tolerances
-    assert abs(info.value.residual["Z"]) < 1e-6 * load_model("pantala").weight
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = trim(load_model("pantala"), "quasi-steady")
+    msgs = [str(w.message) for w in caught if issubclass(w.category, TrimDomainWarning)]
+    assert len(msgs) == 1 and re.search(r"forewings aoa_upstroke = -8\.\d+ deg, outside \[0, 90\] deg", msgs[0])
+    keys = {(v["pair"], v["key"]) for v in r.domain_violations}
+    assert (0, "aoa_upstroke") in keys
+    # the trimmed upstroke angle itself, from the trimmed values: aoa_mean - aoa_difference / 2
+    am, ad = (r.values[list(r.controls).index(c)] for c in ("aoa_mean", "aoa_difference"))
+    fw = next(v for v in r.domain_violations if v["pair"] == 0)
+    assert math.isclose(fw["value_deg"], math.degrees(am - ad / 2), rel_tol=1e-12)
+
+
+def test_trim_inside_the_ranges_has_no_domain_violations(bee):
+    assert trim(bee, "quasi-steady").domain_violations == ()
 
 
 def test_trimmed_stroke_amplitude_beyond_180_deg_is_a_trim_failure(bee_text, write_model):
     """Three times the bee's mass, trimmed by stroke amplitude: lift ~ Phi^2 at fixed angle of attack,
-    so the amplitude must grow by about sqrt(3) from 116 deg, to ~200 deg: beyond the format's 180."""
+    so the amplitude must grow by about sqrt(3) from 116 deg, to ~200 deg: beyond the format's 180, where
+    the left and right wings would pass through each other - a physical limit, so a TrimError."""
     from models import load_model
 
     text = bee_text.replace("mass = 175e-6", "mass = 525e-6") + (
         '\n[trim]\ncontrols = ["stroke_amplitude", "mean_stroke_angle", "aoa_difference"]\n')
-    with pytest.raises(TrimError, match=r"stroke_amplitude = 1\d\d(\.\d+)? deg, outside \(0, 180\] deg"):
+    with pytest.raises(TrimError, match=r"stroke_amplitude = 1\d\d(\.\d+)? deg, outside \(0, 180\] deg") as info:
         trim(load_model(write_model(text)), "quasi-steady")
+    assert info.value.reason == "trimmed state beyond a physical limit"
 
 
 def test_domain_ranges_agree_with_the_loader(bee_text, write_model):
