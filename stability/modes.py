@@ -381,7 +381,7 @@ def _unit_columns(T: np.ndarray, X: np.ndarray) -> np.ndarray:
         mag = np.abs(x)
         ex = np.where(mag > 0, np.frexp(np.where(mag > 0, mag, 1.0))[1], np.iinfo(np.int32).min // 2)
         top = int(np.max(ed + ex))
-        shift = np.clip(ed - top, -2000, 0)
+        shift = np.clip(ed - top, -2100, 2100)  # |m_d x 2^shift| <= 1 by the choice of top
         y = np.ldexp(md * x.real, shift) + 1j * np.ldexp(md * x.imag, shift)
         Y[:, k] = y / np.linalg.norm(y)
     return Y

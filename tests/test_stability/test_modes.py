@@ -213,3 +213,23 @@ def test_repr_and_html_name_the_units_and_escape():
     assert html_text.count("<tr>") == 1 + len(ma.modes) and "&lambda;" in html_text
     assert "<script>" not in ma.__class__(ma.A, ma.eigenvalues, ma.left_vectors, ma.right_vectors, ma.modes,
                                           warnings=("<script>",))._repr_html_()
+
+
+def test_eigenvectors_survive_balancing_of_a_badly_scaled_matrix():
+    """A = S V D V^-1 S^-1 with S = diag(2^30, 1, 2^-30, 1) has the eigenvectors S v: balancing undoes
+    S, and the eigenvectors must be transformed back exactly (power-of-two factors) and without overflow."""
+    lam = complex(-0.05, 0.2)
+    v = np.array([0.4 * np.exp(1j * 1.0), 0.1 * np.exp(-1j * 0.5), lam, 1.0])
+    V = np.column_stack([v, v.conj(), [0, 1, 0, 0.0], [1, 0, 0, 0.5]])
+    D = np.diag([lam, lam.conjugate(), -0.3, -0.1])
+    S = np.diag([2.0**30, 1.0, 2.0**-30, 1.0])
+    A = np.real(S @ V @ D @ np.linalg.inv(V) @ np.linalg.inv(S))
+    ma = analyze_modes(A)
+    osc = next(m for m in ma.modes if len(m.eigenvalues) == 2)
+    assert np.isclose(osc.eigenvalue, lam, rtol=1e-9)
+    expected = S @ v / (S @ v)[3]
+    assert np.allclose(osc.relative_to_theta / expected, 1.0, rtol=1e-6)
+    real = [m for m in ma.modes if len(m.eigenvalues) == 1]
+    u_mode = min(real, key=lambda m: abs(m.eigenvalue.real + 0.1))
+    w = S @ np.array([1, 0, 0, 0.5])
+    assert np.allclose(np.abs(u_mode.eigenvector), np.abs(w) / np.linalg.norm(w), rtol=1e-9)
