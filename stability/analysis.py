@@ -61,7 +61,8 @@ class StabilityResult:
         return self.modal.modes
 
     def _summary(self) -> list:
-        lines = [f"StabilityResult: {self.model} ({'derivative table' if self.backend is None else self.backend + ' backend'})"]
+        kind = "derivative table" if self.backend is None else f"{self.backend} backend"
+        lines = [f"StabilityResult: {self.model} ({kind})"]
         if self.trim is not None:
             lines.append("  trim: " + ", ".join(
                 f"{c} = {v:.4g} Hz" if c == "frequency" else f"{c} = {np.degrees(v):.4g} deg"

@@ -1,8 +1,8 @@
 """Symbolic analysis of the nondimensional system matrix (004, eq. 3) with sympy.
 
-The characteristic polynomial ``det(lam I - A)`` (``lam``: the eigenvalue, per wingbeat) in the derivative
-symbols ``X_u ... M_q`` (the nondimensional derivatives ``X_u+ ...``) and ``m_plus``, ``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``,
-``g+``); the Routh-Hurwitz conditions of the quartic; and the approximate literal factors of hover
+The characteristic polynomial ``det(lam I - A)`` (``lam``: the eigenvalue, per wingbeat) in the
+derivative symbols ``X_u ... M_q`` (the nondimensional derivatives ``X_u+ ...``) and ``m_plus``,
+``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``, ``g+``); the Routh-Hurwitz conditions of the quartic; and the approximate literal factors of hover
 (a decoupled heave root and the cubic of the u-q-theta motion), with their error against the exact
 roots.
 
