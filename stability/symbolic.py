@@ -2,9 +2,9 @@
 
 The characteristic polynomial ``det(lam I - A)`` (``lam``: the eigenvalue, per wingbeat) in the
 derivative symbols ``X_u ... M_q`` (the nondimensional derivatives ``X_u+ ...``) and ``m_plus``,
-``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``, ``g+``); the Routh-Hurwitz conditions of the quartic; and the approximate literal factors of hover
-(a decoupled heave root and the cubic of the u-q-theta motion), with their error against the exact
-roots.
+``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``, ``g+``); the Routh-Hurwitz conditions of the quartic; and
+the approximate literal factors of hover (a decoupled heave root and the cubic of the u-q-theta
+motion), with their error against the exact roots.
 
 Approximate factors. Expanding the determinant along the ``w`` row (or column) shows that
 ``lambda = Z_w+/m+`` is an exact root, and the remaining roots those of the u-q-theta cubic
