@@ -441,10 +441,6 @@ def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tole
     order = np.argsort(-lam.real, kind="stable")
     lam, vl, vr = lam[order], vl[:, order], vr[:, order]
     info = [info[i] for i in order]
-    for d in info:
-        d.setdefault("mean", None)
-        if d["mean"] is None:
-            d["mean"] = 0j
     verdicts = [_decide(complex(l), d, neutral_tolerance) for l, d in zip(lam, info)]
     bad = [i for i, v in enumerate(verdicts) if v == "undetermined"]
     if bad and "unstable" not in verdicts:
@@ -559,6 +555,8 @@ def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tole
         "neutral_tolerance": neutral_tolerance,
         "real_tolerance": real_tolerance,
         "cluster_tolerance": CLUSTER_TOLERANCE,
+        "backward_error_factor": BACKWARD_ERROR_FACTOR,
+        "neutral_criterion": "|Re lambda+| within its round-off error bound, the bound below neutral_tolerance",
         "slow_mode_ratio": SLOW_MODE_RATIO,
         "slow_mode_criterion": "|lambda+| / (2 pi) <= %.2g (modal rate small against the flapping circular frequency)" % SLOW_MODE_RATIO,
     }
