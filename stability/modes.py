@@ -28,10 +28,16 @@ import scipy.linalg
 from models.errors import AnalysisError
 
 #: a root whose real part is zero within its round-off error bound is "neutral" when that bound is
-#: below this (per wingbeat): far below any physical mode of a hovering insect (|lambda+| ~ 1e-2 .. 1)
-#: and far above the round-off of a well-conditioned 4x4 eigenproblem (~1e-15); a larger bound that
-#: covers the real part leaves the sign to round-off (AnalysisError)
-NEUTRAL_TOLERANCE = 1e-8
+#: below this (per wingbeat): a time constant of 1e4 wingbeats, a hundred times slower than the slowest
+#: mode of any built-in flyer (|Re lambda+| ~ 1e-2) and far above the round-off of a well-conditioned
+#: 4x4 eigenproblem (~1e-15). The first-order bounds are pessimistic for structured, badly scaled
+#: matrices (||A|| ~ 1e4 and condition numbers ~ 1e4 give 1e-6 where the roots are exact), hence the
+#: margin. A larger bound that covers the real part leaves the sign to round-off (AnalysisError).
+NEUTRAL_TOLERANCE = 1e-4
+#: a real part below this (per wingbeat) is zero whatever its error bound: an e-folding time of 1e20
+#: wingbeats is longer than the age of the universe (4e17 s) at 100 Hz, and its time to double would
+#: not be a finite double
+ZERO_RATE = 1e-20
 #: LAPACK's computed eigenvalues are exact for a matrix within a modest multiple of eps ||A|| of the
 #: given one (Anderson et al. 1999, LAPACK Users' Guide, section 4.8); 10 covers a 4x4 with margin
 BACKWARD_ERROR_FACTOR = 10.0
@@ -301,10 +307,10 @@ def _cluster_structure(B: np.ndarray, idx: list, mu: np.ndarray, tol: float) -> 
         pnorm = 1.0
     coupling = float(np.linalg.norm(np.triu(T11, 1))) if k > 1 else 0.0
     mean = complex(np.trace(T11) / k)
-    # geometric multiplicity: singular values of B - mean I below round-off (sqrt(eps) ||B||, the
-    # accuracy of a computed double root) or below the cluster's own spread count as zero
+    # geometric multiplicity: singular values of B - mean I below round-off (a multiple of eps ||B||)
+    # or below the cluster's own spread (how far the mean can sit from the root) count as zero
     spread = max(abs(mu[i] - mean) for i in idx)
-    rank_tol = max(np.sqrt(EPS) * np.linalg.norm(B, 2), 2.0 * spread)
+    rank_tol = max(BACKWARD_ERROR_FACTOR * n * EPS * np.linalg.norm(B, 2), 2.0 * spread)
     geometric = n - int(np.linalg.matrix_rank(B - mean * np.eye(n), tol=rank_tol))
     return {"mean": mean, "projector_norm": pnorm, "coupling": coupling, "geometric": geometric}
 
@@ -321,11 +327,9 @@ def _eigenproblem(A: np.ndarray, neutral_tolerance: float):
     B = np.ldexp(Bal, -expo)
     scale = float(np.ldexp(1.0, expo))  # A = scale * T B T^-1
     mu, yl, xr = scipy.linalg.eig(B, left=True, right=True)
-    norm_b = float(np.linalg.norm(B, 2))
-    with np.errstate(divide="ignore"):
-        kappa = 1.0 / np.abs(np.sum(yl.conj() * xr, axis=0))  # unit vectors: 1/|y^H x|
+    kappa, own_unit, norm_b = _active_bounds(A, B, mu, expo)
     tol = max(neutral_tolerance / scale, CLUSTER_TOLERANCE * norm_b)
-    own = BACKWARD_ERROR_FACTOR * kappa * EPS * norm_b  # first-order bound of each root on its own
+    own = BACKWARD_ERROR_FACTOR * own_unit * EPS  # first-order bound of each root on its own
     # roots that round-off can move into one another (closer than twice the smaller of their own bounds,
     # and than the cluster tolerance) are examined together; the others are resolved, each on its own
     groups = _clusters(mu, tol, own)
@@ -344,12 +348,22 @@ def _eigenproblem(A: np.ndarray, neutral_tolerance: float):
         if st is None:  # no separable block: fall back to each root's own bound
             groups += [[i] for i in idx]
             continue
-        spread = max(abs(mu[i] - st["mean"]) for i in idx)
         geometric = st["geometric"]
         defective = bool(geometric is None or geometric < k)
+        # the cluster mean, and its bound: the projector's (on the balanced matrix), or through the trace
+        # of A itself, k mean = trace(A) - (the other roots), whichever is tighter (balancing can raise
+        # ||B|| for a nearly nilpotent matrix, and the trace is exact to eps sum |a_ii|)
+        mean, mean_bound = st["mean"], BACKWARD_ERROR_FACTOR * st["projector_norm"] * EPS * norm_b
+        rest = [j for j in range(n) if j not in idx]
+        trace_bound = (EPS * float(np.sum(np.abs(np.diag(B)))) * n + sum(own[j] for j in rest)) / k
+        if trace_bound < mean_bound:
+            mean = (complex(np.trace(B)) - sum(complex(mu[j]) for j in rest)) / k
+            mean_bound = trace_bound
+        st["mean"] = mean
+        spread = max(abs(mu[i] - mean) for i in idx)
         # round-off cannot separate the members: each can sit anywhere within the cluster's spread
-        # around its mean, whose own bound is the projector's
-        bound = BACKWARD_ERROR_FACTOR * st["projector_norm"] * EPS * norm_b + spread
+        # around its mean
+        bound = mean_bound + spread
         for i in idx:
             info[i] = {"cluster": len(clusters), "bound": bound, "defective": defective, "k": k, "kappa": kappa[i],
                        "mean": st["mean"] * scale}
@@ -364,6 +378,60 @@ def _eigenproblem(A: np.ndarray, neutral_tolerance: float):
     for d in info:
         d["bound"] = float(d["bound"] * scale)
     return lam, vl, vr, info, clusters, norm_b * scale
+
+
+def _match(mu: np.ndarray, roots: list) -> list:
+    """Index into ``roots`` of the nearest unused root for each of ``mu`` (greedy by distance: four at
+    most, and the two lists hold the same roots up to round-off)."""
+    out = [0] * len(mu)
+    pairs = sorted((abs(mu[i] - roots[j]), i, j) for i in range(len(mu)) for j in range(len(roots)))
+    done, used = set(), set()
+    for _, i, j in pairs:
+        if i not in done and j not in used:
+            done.add(i)
+            used.add(j)
+            out[i] = j
+    return out
+
+
+def _active_bounds(A: np.ndarray, B: np.ndarray, mu: np.ndarray, expo: int):
+    """Condition numbers and ``kappa ||block||`` of the eigenvalues ``mu`` of the balanced ``B``.
+
+    Balancing first permutes ``A`` to block-triangular form where it can: the roots it isolates are
+    diagonal entries, exact (LAPACK reads them off the diagonal), and round-off acts on the remaining
+    active block only, so the condition numbers and the norm are those of that block (GEBAL's ilo..ihi;
+    Anderson et al. 1999, LAPACK Users' Guide, section 4.8.1.2). Entries that couple an isolated root
+    to the block do not move any eigenvalue.
+    """
+    gebal = scipy.linalg.lapack.get_lapack_funcs("gebal", (A,))
+    _, lo, hi, _, _ = gebal(A, scale=1, permute=1)
+    lo, hi = int(lo), int(hi)
+    n = B.shape[0]
+    act = B[lo:hi + 1, lo:hi + 1]
+    cands = [(complex(B[j, j]), 1.0, 0.0) for j in range(n) if not lo <= j <= hi]  # (root, kappa, kappa ||.||)
+    norm_act = float(np.linalg.norm(act, 2)) if act.size else 0.0
+    if act.size:
+        la, ya, xa = scipy.linalg.eig(act, left=True, right=True)
+        with np.errstate(divide="ignore"):
+            ka = 1.0 / np.abs(np.sum(ya.conj() * xa, axis=0))  # unit vectors: 1/|y^H x|
+        cands += [(complex(l), float(k), float(k) * norm_act) for l, k in zip(la, ka)]
+    kappa = np.ones(n)
+    own = np.zeros(n)
+    for i, j in enumerate(_match(mu, [c[0] for c in cands])):
+        kappa[i], own[i] = cands[j][1], cands[j][2]
+    # the same bound without balancing (condition numbers of A's own eigenvectors, in B's units): for
+    # matrices with entries near the underflow threshold balancing can inflate the condition numbers it
+    # should reduce; the smaller of the two first-order bounds is kept
+    ea = int(np.frexp(np.max(np.abs(A)))[1]) if np.any(A) else 0
+    As = np.ldexp(A, -ea)
+    lu, yu, xu = scipy.linalg.eig(As, left=True, right=True)
+    with np.errstate(divide="ignore"):
+        ku = 1.0 / np.abs(np.sum(yu.conj() * xu, axis=0))
+    to_b = float(np.ldexp(1.0, ea - expo)) * float(np.linalg.norm(As, 2))
+    for i, j in enumerate(_match(mu * float(np.ldexp(1.0, expo - ea)), list(lu))):
+        if ku[j] * to_b < own[i]:
+            kappa[i], own[i] = ku[j], ku[j] * to_b
+    return kappa, own, max(norm_act, np.finfo(float).tiny)
 
 
 def _unit_columns(T: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -396,8 +464,13 @@ def _decide(lam: complex, d: dict, neutral_tolerance: float) -> str:
     mean's real part is used, for every cluster round-off cannot resolve.)
     """
     re = d["mean"].real if d["k"] > 1 else lam.real
-    if abs(re) <= d["bound"]:
-        return "neutral" if d["bound"] <= neutral_tolerance else "undetermined"
+    if abs(re) <= max(d["bound"], ZERO_RATE):
+        # a defective cluster whose mean is zero within round-off is never stable: at zero it grows like
+        # a power of t, and any split of it keeps a member at Re >= its mean - so it is named neutral
+        # (defective) and not stable, whatever the size of the bound
+        if d["bound"] <= neutral_tolerance or (d["k"] > 1 and d["defective"]):
+            return "neutral"
+        return "undetermined"
     return "stable" if re < 0 else "unstable"
 
 
@@ -434,7 +507,10 @@ def analyze_modes(A: np.ndarray, frequency: float | None = None, *, neutral_tole
                             "derivatives and m+, Iy+, g+")
     if frequency is not None and not (np.isfinite(frequency) and frequency > 0 and np.isfinite(1.0 / frequency)):
         raise AnalysisError(f"wingbeat frequency {frequency!r} Hz cannot convert per-wingbeat values to seconds")
-    lam, vl, vr, info, clusters, norm_a = _eigenproblem(A, neutral_tolerance)
+    # entries below ZERO_RATE (rates and couplings per wingbeat) are physically zero, and balancing would
+    # scale them towards the underflow threshold, where LAPACK's eigenvectors lose their digits
+    A_eig = np.where(np.abs(A) < ZERO_RATE, 0.0, A)
+    lam, vl, vr, info, clusters, norm_a = _eigenproblem(A_eig, neutral_tolerance)
     if not np.all(np.isfinite(lam)):
         raise AnalysisError(f"the eigenvalues of the system matrix overflow double precision (largest entry "
                             f"{np.max(np.abs(A)):.3g}); check the derivatives and the reference scales")
