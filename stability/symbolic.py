@@ -1,10 +1,10 @@
 """Symbolic analysis of the nondimensional system matrix (004, eq. 3) with sympy.
 
-The characteristic polynomial ``det(lambda I - A)`` in the derivative symbols ``X_u ... M_q`` (the
-nondimensional derivatives ``X_u+ ...``) and ``m_plus``, ``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``,
-``g+``); the Routh-Hurwitz conditions of the quartic; and the approximate literal factors of hover
-(a decoupled heave root and the cubic of the u-q-theta motion), with their error against the exact
-roots.
+The characteristic polynomial ``det(lam I - A)`` (``lam``: the eigenvalue, per wingbeat) in the
+derivative symbols ``X_u ... M_q`` (the nondimensional derivatives ``X_u+ ...``) and ``m_plus``,
+``Iy_plus``, ``g_plus`` (``m+``, ``I_y+``, ``g+``); the Routh-Hurwitz conditions of the quartic; and
+the approximate literal factors of hover (a decoupled heave root and the cubic of the u-q-theta
+motion), with their error against the exact roots.
 
 Approximate factors. Expanding the determinant along the ``w`` row (or column) shows that
 ``lambda = Z_w+/m+`` is an exact root, and the remaining roots those of the u-q-theta cubic
@@ -22,6 +22,7 @@ decoupled heave subsidence and the pitch-surge cubic whose constant term ``g+ M_
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -29,6 +30,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from derivatives.estimator import NAMES
+from models.errors import AnalysisError
 
 from .system import system_matrix
 
@@ -36,7 +38,9 @@ from .system import system_matrix
 #: absolute for coefficients below 1 in size and relative above (numpy.poly goes through the
 #: eigenvalues, so it carries ~1e-15 round-off on the O(1e-3..1) coefficients of a hover matrix)
 POLY_MATCH_TOLERANCE = 1e-10
-LAMBDA = "lambda"
+#: name of the eigenvalue symbol in the printed polynomial: not ``lambda``, a Python keyword that
+#: ``sympy.sympify`` cannot read back
+LAMBDA = "lam"
 
 
 @lru_cache(maxsize=1)
@@ -125,9 +129,9 @@ def _printed() -> tuple:
     sp, *_ = _symbols()
     coeffs = characteristic_coefficients()
     # highest power first (sympy's printer orders the terms its own way)
-    powers = ("lambda**3", "lambda**2", "lambda", "")
+    powers = (f"{LAMBDA}**3", f"{LAMBDA}**2", LAMBDA, "")
     tex_powers = (r"\lambda^{3}", r"\lambda^{2}", r"\lambda", "")
-    poly_str = " + ".join(["lambda**4"] + [f"({c})*{p}" if p else f"({c})" for c, p in zip(coeffs[1:], powers)])
+    poly_str = " + ".join([f"{LAMBDA}**4"] + [f"({c})*{p}" if p else f"({c})" for c, p in zip(coeffs[1:], powers)])
     poly_tex = " + ".join([r"\lambda^{4}"] + [rf"\left({sp.latex(c)}\right){p}" for c, p in zip(coeffs[1:], tex_powers)])
     return (poly_str, poly_tex, tuple(str(c) for c in coeffs), tuple(str(e) for _, e in routh_hurwitz_conditions()),
             tuple(str(c) for c in hover_factors()[1]))
@@ -138,8 +142,22 @@ def _values(derivatives: dict, m_plus: float, Iy_plus: float, g_plus: float) -> 
 
 
 def _evaluate(expr, values: tuple) -> float:
-    """``expr`` at ``values`` (the order of :func:`_values`), compiled once per expression."""
-    return float(_compiled(expr)(*values))
+    """``expr`` at ``values`` (the order of :func:`_values`), compiled once per expression.
+
+    Raises
+    ------
+    AnalysisError
+        When the value is beyond double precision (the coefficients are products of up to five
+        derivatives and parameters: finite inputs of 1e60 and more can overflow).
+    """
+    try:
+        v = float(_compiled(expr)(*values))
+    except (OverflowError, ZeroDivisionError):
+        v = float("nan")
+    if not math.isfinite(v):
+        raise AnalysisError("a coefficient of the characteristic polynomial is beyond double precision for these "
+                            "derivatives and m+, Iy+, g+: check their values")
+    return v
 
 
 @lru_cache(maxsize=64)
@@ -155,7 +173,8 @@ class SymbolicAnalysis:
     Attributes
     ----------
     polynomial, latex : str
-        ``det(lambda I - A)``, highest power first, as a sympy-parsable string and as LaTeX.
+        ``det(lam I - A)``, highest power first, as a string ``sympy.sympify`` reads back (symbol ``lam``,
+        the eigenvalue per wingbeat) and as LaTeX (``\\lambda``).
     coefficients : tuple of str
         ``1, a3, a2, a1, a0`` as expressions (sympy ``str``), highest power first.
     coefficient_values : ndarray (5,)
