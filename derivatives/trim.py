@@ -42,20 +42,7 @@ LOG10_SCALE_LIMIT = 100.0
 #: the aerodynamic fits (dickinson1999: 0-90 deg) are extrapolated there
 HARD_LIMITS = ("stroke_amplitude",)
 
-try:  # the ranges the model format itself enforces, where the loader exposes them
-    from models.loader import KINEMATIC_RANGES
-except ImportError:
-    #: the model format's ranges of the kinematic parameters a trim moves (models/loader.py):
-    #: ``key: (low, high, low_open, high_open)`` [deg]; a trimmed state outside them is one the format
-    #: refuses in a file, and the aerodynamic models (e.g. the dickinson1999 fit, 0-90 deg) are not
-    #: defined there
-    KINEMATIC_RANGES = {
-        "stroke_plane_angle": (-90.0, 180.0, False, False),
-        "stroke_amplitude": (0.0, 180.0, True, False),
-        "mean_stroke_angle": (-90.0, 90.0, False, False),
-        "aoa_downstroke": (0.0, 90.0, False, False),
-        "aoa_upstroke": (0.0, 90.0, False, False),
-    }
+from models.loader import KINEMATIC_RANGES  # the format's ranges, shared with the loader's checks
 
 
 class TrimWarning(UserWarning):

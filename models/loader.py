@@ -381,6 +381,24 @@ def _sampled_range(series: FourierSeries) -> tuple[float, float]:
 #: the ranges docs/model-format.md gives the angles of Fourier kinematics [deg]: the positional mean
 #: as ``mean_stroke_angle``, the pitch angle 0-180 deg (Azuma's pitch, 000 eq. 2), the deviation out
 #: of the stroke plane within +-90 deg
+#: the format's ranges of the kinematic parameters a trim may move: ``key: (low, high, low_open,
+#: high_open)`` [deg]. One table for the loader's checks and the trim's domain check
+#: (derivatives/trim.py), so that a trimmed state is judged by the ranges a file is.
+KINEMATIC_RANGES = {
+    "stroke_plane_angle": (-90.0, 180.0, False, False),
+    "stroke_amplitude": (0.0, 180.0, True, False),
+    "mean_stroke_angle": (-90.0, 90.0, False, False),
+    "aoa_downstroke": (0.0, 90.0, False, False),
+    "aoa_upstroke": (0.0, 90.0, False, False),
+}
+
+
+def _kinematic_range(key: str) -> dict:
+    """``lo``, ``hi``, ``lo_open``, ``hi_open`` of :data:`KINEMATIC_RANGES` for ``_Reader.number``."""
+    lo, hi, lo_open, hi_open = KINEMATIC_RANGES[key]
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open}
+
+
 _FOURIER_MEAN = (-90.0, 90.0)
 _PITCH_RANGE = (0.0, 180.0)
 _DEVIATION_RANGE = (-90.0, 90.0)
@@ -391,7 +409,7 @@ def _kinematics(r: _Reader, is_first: bool, frequency: float | None):
     freq = r.positive("frequency", "Hz", required=is_first)
     if not is_first and freq is not None and frequency is not None and abs(freq - frequency) > 1e-12 * frequency:
         r.fail("frequency", f"got {plain(freq)}; all pairs share the first pair's frequency {plain(frequency)} Hz")
-    beta = r.number("stroke_plane_angle", "deg", required=True, lo=-90.0, hi=180.0)
+    beta = r.number("stroke_plane_angle", "deg", required=True, **_kinematic_range("stroke_plane_angle"))
     phase = r.number("phase", "deg", default=0.0, lo=-360.0, hi=360.0)
     if is_first and phase not in (None, 0.0):
         r.fail("phase", f"got {plain(phase)}; the first pair is the phase reference, expected 0 deg")
@@ -434,10 +452,10 @@ def _kinematics(r: _Reader, is_first: bool, frequency: float | None):
     if waveform not in (None, "trapezoidal") and r.has("acceleration_duration"):
         r.fail("acceleration_duration", "only used with positional_waveform = 'trapezoidal'")
     vals = dict(
-        stroke_amplitude=r.number("stroke_amplitude", "deg", required=True, lo=0.0, hi=180.0, lo_open=True),
-        mean_stroke_angle=r.number("mean_stroke_angle", "deg", default=0.0, lo=-90.0, hi=90.0),
-        aoa_downstroke=r.number("aoa_downstroke", "deg", required=True, lo=0.0, hi=90.0),
-        aoa_upstroke=r.number("aoa_upstroke", "deg", required=True, lo=0.0, hi=90.0),
+        stroke_amplitude=r.number("stroke_amplitude", "deg", required=True, **_kinematic_range("stroke_amplitude")),
+        mean_stroke_angle=r.number("mean_stroke_angle", "deg", default=0.0, **_kinematic_range("mean_stroke_angle")),
+        aoa_downstroke=r.number("aoa_downstroke", "deg", required=True, **_kinematic_range("aoa_downstroke")),
+        aoa_upstroke=r.number("aoa_upstroke", "deg", required=True, **_kinematic_range("aoa_upstroke")),
     )
     rot_d = r.number("rotation_duration", "fraction of period", default=0.2, lo=0.0, hi=0.5, lo_open=True)
     rot_t = r.number("rotation_timing", "fraction of period", default=0.0, lo=-0.25, hi=0.25)

@@ -375,7 +375,7 @@ def _cmd_trim(args) -> int:
     if args.json:
         out = json.dumps(trim_document(tr, args.model, backend.name, caught), indent=2) + "\n"
     else:
-        out = trim_text(tr, args.model, backend.name)
+        out = trim_text(tr, args.model, backend.name, caught)
     emit(out, args.output)
     return EXIT_OK
 
@@ -395,7 +395,7 @@ def _cmd_analyze(args) -> int:
     finally:
         _finish(backend)
     messages = result_warnings(result, caught)
-    out = json.dumps(analysis_document(result, warnings=messages), indent=2) + "\n" if args.json else analysis_text(result)
+    out = json.dumps(analysis_document(result, warnings=messages), indent=2) + "\n" if args.json else analysis_text(result, messages)
     emit(out, args.output)
     return EXIT_OK
 

@@ -71,7 +71,10 @@ def check_outputs(paths: dict) -> None:
     for option, path in paths.items():
         if not path:
             continue
-        check_output(path)
+        try:
+            check_output(path)
+        except OutputPathError as exc:  # say which option named the path
+            raise OutputPathError(f"{option} {exc}") from None
         key = os.path.realpath(path)
         if key in seen:
             raise OutputPathError(f"{path}: given to both {seen[key]} and {option}; expected different files")

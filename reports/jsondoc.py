@@ -1,4 +1,4 @@
-"""JSON documents of ``flapstab trim --json`` and ``flapstab analyze --json`` (interfaces.md)."""
+"""JSON documents of ``flapstab trim --json`` and ``flapstab analyze --json`` (docs/interfaces.md)."""
 
 from __future__ import annotations
 
@@ -54,6 +54,7 @@ def trim_document(tr: TrimResult, model: str, backend: str, warnings: list | Non
         "residual_relative": {"X": tr.residual["X"] / tr.flyer.weight, "Z": tr.residual["Z"] / tr.flyer.weight,
                               "M": tr.residual["M"] / (tr.flyer.weight * tr.flyer.wings[0].mean_chord)},
         "iterations": tr.iterations,
+        "domain_violations": list(getattr(tr, "domain_violations", ()) or ()),
         "backend_evaluations": tr.evaluations,
         "loads": {"X": float(tr.loads[0]), "Z": float(tr.loads[1]), "M": float(tr.loads[2])},
         "weight": tr.flyer.weight,
@@ -119,7 +120,24 @@ def _mode_doc(m: Mode) -> dict:
                                "eigenvector_unit: [real, imaginary] of the unit-norm vector")
     d["slow_against_wingbeat"] = m.slow
     d["slowness_ratio"] = m.slowness_ratio
+    # how far round-off can be trusted for this root (stability/modes.py: kappa eps ||A|| bounds)
+    d["multiplicity"] = m.multiplicity
+    d["defective"] = m.defective
+    d["condition_number"] = _finite_or_none(m.condition_number)
+    d["error_bound"] = _finite_or_none(m.error_bound)
     return d
+
+
+def _finite_or_none(x):
+    """``x`` as a float, or None where it is not finite (JSON has no infinity)."""
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def eigenproblem_doc(modal) -> dict:
+    """Whether the eigenvalues can be trusted: the norm of A, defective roots and the verdict."""
+    c = modal.conditioning or {}
+    return {"matrix_norm": _finite_or_none(c.get("matrix_norm")), "defective": bool(c.get("defective", False)),
+            "trustworthy": bool(c.get("trustworthy", True)), "method": c.get("method", "")}
 
 
 def document_header(r: StabilityResult, fmt: str) -> dict:
@@ -144,7 +162,7 @@ def derived_warnings(r: StabilityResult) -> list[str]:
 
 
 def analysis_document(r: StabilityResult, warnings: list | None = None) -> dict:
-    """``flapstab analyze --json`` (interfaces.md), plus ``cost``, ``conventions`` and ``warnings``.
+    """``flapstab analyze --json`` (docs/interfaces.md), plus ``cost``, ``conventions`` and ``warnings``.
 
     Parameters
     ----------
@@ -171,6 +189,7 @@ def analysis_document(r: StabilityResult, warnings: list | None = None) -> dict:
         "stable": r.modal.stable,
         "modes": [_mode_doc(m) for m in r.modes],
         "criteria": r.modal.criteria,
+        "eigenproblem": eigenproblem_doc(r.modal),
         "cost": r.cost,
         "warnings": list(derived_warnings(r) if warnings is None else warnings),
     }
@@ -181,5 +200,6 @@ def analysis_document(r: StabilityResult, warnings: list | None = None) -> dict:
             "controls": {c: _deg_or_hz(c, v) for c, v in zip(tr.controls, tr.values)},
             "residual": tr.residual,
             "iterations": tr.iterations,
+            "domain_violations": list(getattr(tr, "domain_violations", ()) or ()),
         }
     return doc

@@ -33,12 +33,13 @@ def header(r_model: str, source: str, backend: str | None, options: dict | None 
     return lines
 
 
-def trim_text(tr: TrimResult, model: str, backend: str) -> str:
-    """``flapstab trim`` report."""
+def trim_text(tr: TrimResult, model: str, backend: str, warnings=()) -> str:
+    """``flapstab trim`` report; ``warnings``: those of the run (:func:`warning_lines`)."""
     W = tr.flyer.weight
     c = tr.flyer.wings[0].mean_chord
     lines = [f"flapstab trim: {model}  (backend {backend})",
-             f"  target: X = 0, Z = -m g = {-W:.6g} N, M = 0 about the CG (004, section 2.1)", "",
+             f"  target: X = 0, Z = -m g = {-W:.6g} N, M = 0 about the CG (004, section 2.1)"]
+    lines += warning_lines(warnings) + ["",
              f"Trim {'converged' if tr.converged else 'FAILED'} in {tr.iterations} iterations "
              f"({tr.evaluations} backend evaluations, {tr.wall_s * 1e3:.1f} ms)", "Controls"]
     for name, v, d in zip(tr.controls, tr.values, tr.offsets):
@@ -60,9 +61,17 @@ def trim_text(tr: TrimResult, model: str, backend: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def analysis_text(r: StabilityResult) -> str:
-    """``flapstab analyze`` report."""
-    lines = header(r.model, r.source, r.backend, r.backend_options)
+def warning_lines(warnings) -> list[str]:
+    """The warnings of a run as a report section (empty when there are none): the same text as the
+    ``flapstab: warning:`` lines on stderr and the ``warnings`` list of the JSON documents."""
+    if not warnings:
+        return []
+    return ["", f"WARNINGS ({len(warnings)}; read them before the numbers below)"] + [f"  - {w}" for w in warnings]
+
+
+def analysis_text(r: StabilityResult, warnings=()) -> str:
+    """``flapstab analyze`` report; ``warnings``: those of the run (:func:`warning_lines`)."""
+    lines = header(r.model, r.source, r.backend, r.backend_options) + warning_lines(warnings)
     ref = r.reference.as_dict()
     lines += ["", "Reference scales (004, eqs. 2-3)"]
     units = {"U_ref": "m/s", "c_ref": "m", "t_ref": "s", "S_ref": "m^2"}

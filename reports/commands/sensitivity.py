@@ -91,11 +91,11 @@ def sensitivity_document(result, sa) -> dict:
     }
     sym = sa.symbolic
     if sym is not None:
-        from stability.symbolic import POLY_MATCH_TOLERANCE, symbol_names
+        from stability.symbolic import LAMBDA, POLY_MATCH_TOLERANCE, symbol_names
 
         doc["characteristic_polynomial"] = {
-            "variable": "lambda",
-            "definition": "det(lambda I - A), A of 004 eq. 3",
+            "variable": LAMBDA,
+            "definition": f"det({LAMBDA} I - A), A of 004 eq. 3, {LAMBDA} the eigenvalue per wingbeat",
             "symbols": symbol_names(),
             "polynomial": sym.polynomial,
             "latex": sym.latex,

@@ -355,7 +355,7 @@ def test_eigenvalue_map_plots_the_roots_with_mode_names(known):
     assert {"unstable oscillatory", "stable fast subsidence", "stable slow subsidence"} <= labels
     ax = fig.axes[0]
     assert "[1/wingbeat]" in ax.get_xlabel() and "[rad/wingbeat]" in ax.get_ylabel()
-    # the second scales are per second: lambda [1/s] = lambda+ n (conventions.md), n = 36 Hz
+    # the second scales are per second: lambda [1/s] = lambda+ n (docs/conventions.md), n = 36 Hz
     fig.canvas.draw()
     top, right = sorted(ax.child_axes, key=lambda a: a.get_xlabel() == "")
     assert "[1/s]" in top.get_xlabel() and "[rad/s]" in right.get_ylabel()
