@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from derivatives.estimator import NAMES, Derivatives
+from derivatives.trim import LOG10_SCALE_LIMIT
 from models.errors import ModelFileError, plain
 from models.loader import _Problems, _Reader, check_tree, read_toml
 
@@ -63,8 +64,11 @@ def table_from_dict(data: dict, *, file: str = "<table>") -> DerivativeTable:
     ref = top.sub("reference", required=True)
     plus = None
     if ref is not None:
-        plus = (ref.positive("m_plus", "-", required=True), ref.positive("Iy_plus", "-", required=True),
-                ref.positive("g_plus", "-", required=True), ref.positive("wingbeat_frequency", "Hz"))
+        # the same 10^+-100 window the trim demands of a model's scales (derivatives/trim.py): beyond it
+        # the system matrix and its eigenvalues overflow or underflow double precision
+        lim = {"lo": 10.0 ** -LOG10_SCALE_LIMIT, "hi": 10.0 ** LOG10_SCALE_LIMIT}
+        plus = (ref.number("m_plus", "-", required=True, **lim), ref.number("Iy_plus", "-", required=True, **lim),
+                ref.number("g_plus", "-", required=True, **lim), ref.number("wingbeat_frequency", "Hz", **lim))
         ref.finish()
     d = top.sub("derivatives", required=True)
     values = None

@@ -235,8 +235,11 @@ def test_a_warning_raised_by_the_core_reaches_stderr_and_the_json(capsys, monkey
 
 # ----------------------------------------------------------------------------------- signals
 
+# a shell starts background jobs with SIGINT ignored, and Python keeps an inherited SIG_IGN: give the
+# child Python's own Ctrl-C handler, as in an interactive terminal, wherever the tests run
 _SIGNAL_IN_ANALYSIS = """
 import os, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import stability.analysis
 from reports.cli import main
 
@@ -400,6 +403,7 @@ def test_sweep_figure_axes_in_the_parameters_unit_and_branches_named_by_mode():
 def test_ctrl_c_during_a_parallel_sweep_stops_the_workers_with_one_line():
     code = """
     import os, signal, sys
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # as in _SIGNAL_IN_ANALYSIS
     import stability.sweep as S
     from reports.cli import main
 
@@ -418,7 +422,8 @@ def test_ctrl_c_during_a_parallel_sweep_stops_the_workers_with_one_line():
                          stderr=subprocess.PIPE, text=True, start_new_session=True)
     out, err = p.communicate(timeout=300)
     assert p.returncode == 130, err
-    assert err.strip() == "flapstab: interrupted" and out == ""
+    # warnings of points finished before the interrupt may precede it; the interrupt is one line
+    assert "Traceback" not in err and err.strip().splitlines()[-1] == "flapstab: interrupted" and out == ""
 
 
 def test_sweep_progress_on_a_terminal_only(capsys, monkeypatch):
