@@ -449,7 +449,8 @@ def _pantala_pair(case, pair, k):
     def run(ctx):
         paper = PANTALA_TABLE8[case][pair][k]
         ours = float(_pantala_forces(ctx, case)[pair][k])
-        return (paper, round(ours, 4), _rel(ours, paper) <= PANTALA_TOLERANCE, "mN; zero inflow; 001 Table 1 kinematics as prescribed (not trimmed, inside the model format's ranges)",
+        return (paper, round(ours, 4), _rel(ours, paper) <= PANTALA_TOLERANCE,
+                "mN; zero inflow; 001 Table 1 kinematics as prescribed (not trimmed, inside the model format's ranges)",
                 ours / paper)
     return run
 
