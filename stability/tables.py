@@ -41,6 +41,21 @@ class DerivativeTable:
     derivatives: Derivatives
     path: str = ""
 
+    def _reference_line(self) -> str:
+        r = self.reference
+        n = "" if r.frequency is None else f", wingbeat frequency {r.frequency:.6g} Hz"
+        return f"m+ {r.m_plus:.6g}, Iy+ {r.Iy_plus:.6g}, g+ {r.g_plus:.6g}{n}"
+
+    def __repr__(self) -> str:
+        return (f"DerivativeTable {self.name!r} (flapstab-derivatives/1; source: {self.source})\n"
+                f"  reference: {self._reference_line()}\n" + repr(self.derivatives))
+
+    def _repr_html_(self) -> str:
+        import html
+
+        return (f"<p><b>{html.escape(self.name)}</b> (flapstab-derivatives/1; source: {html.escape(self.source)})"
+                f"<br>reference: {html.escape(self._reference_line())}</p>" + self.derivatives._repr_html_())
+
 
 def table_from_dict(data: dict, *, file: str = "<table>") -> DerivativeTable:
     """Validate parsed TOML ``data`` as a derivative table.

@@ -27,3 +27,17 @@ def test_stability_result_repr_and_html(write_model, table_text):
     assert "StabilityResult(model=" not in text  # not the dataclass dump
     html = r._repr_html_()
     assert "<b>table</b>" not in html and "&lt;b&gt;table&lt;/b&gt; &amp; co" in html
+
+
+def test_derivative_table_repr_names_its_reference_and_escapes_html():
+    import tomllib
+
+    from conftest import DERIVATIVE_TABLE
+    from stability.tables import table_from_dict
+
+    table = table_from_dict(tomllib.loads(DERIVATIVE_TABLE.replace('name = "test table"', 'name = "a <b> table"')))
+    text = repr(table)
+    # the table's own m+ (10.98 in the test table) and its derivatives are shown, not a dataclass dump
+    assert "m+ 10.98" in text and "M_u" in text and "PlusReference(" not in text
+    page = table._repr_html_()
+    assert "a &lt;b&gt; table" in page and "<b> table" not in page
