@@ -16,7 +16,10 @@ value and, by default, it varies linearly along the in-plane relative wind as Co
 model gives (``inflow="skewed"``; ``"uniform"`` is 000's eq. 5 alone).
 
 Vectorised over states, pairs, sides, time steps and span elements: the element velocity is linear in
-the span position, ``U . e = a0 + r a1``, so only scalar arrays carry the span axis.
+the span position, ``U . e = a0 + r a1``, so only scalar arrays carry the span axis. Linearity also puts
+every kink of the integrand along the span (the folded angle of attack where the flow crosses the
+chord or its normal, the ends of the lift ramps, a tabulated coefficient set's nodes) at a radius known
+in closed form per time sample; the span quadrature splits there (``span_nodes``).
 """
 
 from __future__ import annotations
@@ -34,10 +37,16 @@ C_ROT = np.pi / 4.0  # 003, after eq. 7: pi (3/4 - x0) with the pitch axis at ha
 C_ADDED = np.pi / 4.0  # 003, after eq. 7: theoretical added-mass coefficient of a flat plate
 LIFT_RAMP_LOW = np.radians(2.0)  # [rad] see the lift-continuity note in _element_loads
 LIFT_RAMP_HIGH = np.radians(10.0)  # [rad]
+#: span rules: "breakpoints" splits each wing's span at the radii where the integrand has a kink (see
+#: _span_nodes) with n_span Gauss points per piece; "gauss" is one Gauss rule of n_span points over the
+#: whole span (the rule before the breakpoints, kept for comparison studies)
+SPAN_RULES = ("breakpoints", "gauss")
+#: Gauss-Legendre points on every piece of the breakpoint rule
+SPAN_GAUSS_POINTS = 2
 #: Default resolution: time steps per wingbeat and blade elements per wing (docs/physics.md, "Resolution":
 #: the measured convergence study these are chosen from)
 DEFAULT_N_TIME = 160
-DEFAULT_N_SPAN = 40
+DEFAULT_N_SPAN = 12
 #: Largest n_time, n_span and n_time * n_span accepted without ``allow_large=True``: the batched arrays
 #: hold (states x pairs x 2 sides x n_time x n_span) doubles, 55 MB each at this product for a 13-state
 #: derivative batch of two pairs, with a dozen such temporaries alive at once; the study's reference
@@ -81,6 +90,147 @@ def _spectral_rate(f: np.ndarray, axis: int) -> np.ndarray:
     shape = [1] * f.ndim
     shape[axis] = -1
     return np.fft.irfft(fk * (2j * np.pi * k).reshape(shape), n=n, axis=axis)
+
+
+def _kink_angles(foil) -> list[float]:
+    """Folded angles of attack in (0, pi/2) [rad] where the ramped coefficients of ``foil`` have a kink.
+
+    The ends of the lift ramps (``LIFT_RAMP_LOW``, symmetric sets only, and ``pi/2 - LIFT_RAMP_HIGH``)
+    and the nodes of a tabulated set (piecewise linear in the angle, folded for a signed one); the
+    dickinson1999 fit is smooth. The folded angle's own kinks at 0 and pi/2 are lines of their own.
+    """
+    angles = [0.5 * np.pi - LIFT_RAMP_HIGH]
+    if not foil.signed:
+        angles.append(LIFT_RAMP_LOW)
+    angles += [abs(x) for x in foil.alpha]
+    return sorted({float(x) for x in angles if 0.0 < x < 0.5 * np.pi})
+
+
+def _kink_lines(airfoils) -> np.ndarray:
+    """Lines ``ca a + cb b = 0`` of the chordwise and normal flow ``(a, b)`` on which the blade-element
+    integrand has a kink, (P, K, 2) coefficients ``(ca, cb)`` [-], padded with ``(0, 0)``.
+
+    ``a = 0`` (flow along the normal: the folded angle of attack, sgn(ab) and the lift direction turn
+    there), ``b = 0`` (flow along the chord) and, for every kink angle ``alpha_k`` of the pair's
+    coefficients, ``|b| cos alpha_k = |a| sin alpha_k``, i.e. the two lines
+    ``cos alpha_k b -+ sin alpha_k a = 0`` (unit coefficients keep the root well conditioned near 90 deg).
+    """
+    lines = []
+    for foil in airfoils:
+        rows = [(1.0, 0.0), (0.0, 1.0)]
+        for x in _kink_angles(foil):
+            rows += [(-np.sin(x), np.cos(x)), (np.sin(x), np.cos(x))]
+        lines.append(rows)
+    k = max(len(rows) for rows in lines)
+    out = np.zeros((len(lines), k, 2))
+    for p, rows in enumerate(lines):
+        out[p, :len(rows)] = rows
+    return out
+
+
+def _chord_kinks(planforms) -> np.ndarray:
+    """Interior nodes ``r/R`` of tabulated (piecewise-linear) chords, (P, J) [-], padded with 0: kinks of
+    ``c dr`` and ``c^2 dr`` at fixed radii. Analytic planforms have none."""
+    nodes = [[x for x in (pf.r if pf.kind == "table" else ()) if 0.0 < x < 1.0] for pf in planforms]
+    out = np.zeros((len(nodes), max(len(n) for n in nodes)))
+    for p, n in enumerate(nodes):
+        out[p, :len(n)] = n
+    return out
+
+
+def _cosine_variable(planform) -> bool:
+    """Integrate in ``t`` (``r/R = (1 - cos t)/2``) rather than ``r``: only the ellipse has square-root
+    ends (a rectangle is smooth, a table is linear to its ends), and in ``r`` a Gauss rule is exact for
+    the polynomial parts of the integrand."""
+    return planform.kind == "ellipse"
+
+
+def _fixed_breaks(planforms, n_span: int) -> np.ndarray:
+    """Breakpoints ``r/R`` at fixed radii of the span rule, (P, J) [-], padded with 0.
+
+    ``n_span`` pieces of equal length in the pair's integration variable (``t`` with
+    ``r/R = (1 - cos t)/2`` for an elliptic chord, ``r`` otherwise: ``_cosine_variable``), and a
+    tabulated chord's nodes (its kinks). The equal pieces stay also for a dense table: without them
+    the span error would not fall with ``n_span`` (the hawkmoth's 20 table intervals alone leave 0.09%
+    in M_q), and the resolution check would not see it.
+    """
+    rows = []
+    for pf, kinks in zip(planforms, _chord_kinks(planforms)):
+        u = np.arange(1, n_span) / n_span
+        base = 0.5 * (1.0 - np.cos(np.pi * u)) if _cosine_variable(pf) else u
+        rows.append(list(base) + [float(x) for x in kinks if x > 0.0])
+    out = np.zeros((len(rows), max(len(row) for row in rows)))
+    for p, row in enumerate(rows):
+        out[p, :len(row)] = row
+    return out
+
+
+def span_nodes(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, lines: np.ndarray,
+               length: np.ndarray, x: np.ndarray, w: np.ndarray, fixed: np.ndarray | None = None,
+               cosine: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Span quadrature that is exact about the kinks of the blade-element integrand.
+
+    The flow components are linear in the radius, ``a = a0 + r a1`` and ``b = b0 + r b1`` [m s^-1], so
+    each kink line ``ca a + cb b = 0`` of ``lines`` is crossed at one radius,
+    ``r_k = -(ca a0 + cb b0)/(ca a1 + cb b1)``. The span ``[0, R]`` of every sample is split at the
+    ``r_k`` inside it (the others, and lines never crossed, give pieces of zero length at a span end)
+    and at the ``fixed`` radii, and each piece gets the Gauss-Legendre rule ``(x, w)``: in ``t`` with
+    ``r = R (1 - cos t)/2`` for a pair with ``cosine`` (the substitution keeps the square-root ends of
+    an elliptic chord smooth: ``c dr`` goes as ``sin^2 t``), in ``r`` otherwise (exact for an integrand
+    polynomial in ``r`` on each piece). The integrand is smooth on every piece, so the sums converge
+    at the rate of a Gauss rule for a smooth function and move smoothly with the flight state.
+
+    Parameters
+    ----------
+    a0, b0 : ndarray, shape (..., P, S, T)
+        Flow components at the hinge [m s^-1].
+    a1, b1 : ndarray, shape (..., P, S, T)
+        Their rates along the span [s^-1].
+    lines : ndarray, shape (P, K, 2)
+        Kink lines ``(ca, cb)`` [-]; a row ``(0, 0)`` is padding.
+    length : ndarray, shape (P,)
+        Span R of each pair's wings [m].
+    x, w : ndarray, shape (m,)
+        Gauss-Legendre nodes and weights on [-1, 1].
+    fixed : ndarray, shape (P, J), optional
+        Further breakpoints ``r/R`` [-] at fixed radii (nodes of a tabulated chord); 0 is padding.
+    cosine : ndarray of bool, shape (P,), optional
+        Pairs integrated in the cosine variable ``t`` (default: all).
+
+    Returns
+    -------
+    r, dr : ndarray, shape (..., P, S, T, (K + J + 1) m)
+        Quadrature radii [m] and weights [m]: ``sum(f(r) dr)`` approximates ``int_0^R f(r) dr``.
+    """
+    ca, cb = lines[:, None, None, :, 0], lines[:, None, None, :, 1]  # (P,1,1,K)
+    p0 = ca * a0[..., None] + cb * b0[..., None]
+    p1 = ca * a1[..., None] + cb * b1[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rk = -p0 / (p1 * length[:, None, None, None])  # r_k / R
+    rk = np.clip(np.where(np.isfinite(rk), rk, 0.0), 0.0, 1.0)
+    if fixed is not None and fixed.shape[-1]:
+        rk = np.concatenate([rk, np.broadcast_to(fixed[:, None, None, :], rk.shape[:-1] + fixed.shape[-1:])], axis=-1)
+    rk = np.sort(rk, axis=-1)
+    cosine = np.ones(len(length), bool) if cosine is None else np.asarray(cosine, bool)
+    shape = rk.shape[:-1] + (1,)
+    P = len(length)
+    r = np.empty(shape[:-1] + ((rk.shape[-1] + 1) * len(x),))
+    dr = np.empty_like(r)
+    for p in range(P):  # at most a few pairs; everything else is vectorised
+        cos_p = bool(cosine[p])
+        uk = np.arccos(1.0 - 2.0 * rk[..., p, :, :, :]) if cos_p else rk[..., p, :, :, :]
+        sh = shape[:-4] + shape[-3:]
+        edges = np.concatenate([np.zeros(sh), uk, np.full(sh, np.pi if cos_p else 1.0)], axis=-1)
+        lo, h = edges[..., :-1, None], np.diff(edges, axis=-1)[..., None]  # (...,pieces,1)
+        u = (lo + 0.5 * h * (x + 1.0)).reshape(sh[:-1] + (-1,))
+        wu = (0.5 * h * w).reshape(u.shape)
+        if cos_p:
+            r[..., p, :, :, :] = 0.5 * length[p] * (1.0 - np.cos(u))
+            dr[..., p, :, :, :] = 0.5 * length[p] * np.sin(u) * wu
+        else:
+            r[..., p, :, :, :] = length[p] * u
+            dr[..., p, :, :, :] = length[p] * wu
+    return r, dr
 
 
 class _Geometry:
@@ -167,6 +317,15 @@ class _Geometry:
         self.weight = flyer.weight
         self.c_dr = self.chord * self.dr
         self.c2_dr = self.chord**2 * self.dr
+        # breakpoint rule: planforms and scales for the chord at the per-sample radii, the lines in the
+        # (a, b) plane where the integrand has a kink, and the Gauss rule used on every piece
+        self.planforms = [w.planform for w in flyer.wings]
+        self.span_length = np.array(self.length)  # (P,) [m]
+        self.mean_chord = np.array([w.mean_chord for w in flyer.wings])  # (P,) [m]
+        self.kink_lines = _kink_lines(self.airfoils)  # (P,K,2)
+        self.fixed_breaks = _fixed_breaks(self.planforms, n_span)  # (P,J)
+        self.cosine = np.array([_cosine_variable(pf) for pf in self.planforms])  # (P,)
+        self.gauss = np.polynomial.legendre.leggauss(SPAN_GAUSS_POINTS)
 
 
 class QuasiSteadyBackend(BaseBackend):
@@ -177,8 +336,12 @@ class QuasiSteadyBackend(BaseBackend):
     n_time : int
         Time steps per wingbeat (uniform; the cycle average is their mean), 8 to ``MAX_N_TIME``.
     n_span : int
-        Blade elements per wing (Gauss-Legendre points in ``t`` with ``r/R = (1 - cos t)/2``), 2 to
-        ``MAX_N_SPAN``; ``n_time * n_span`` at most ``MAX_GRID_POINTS``.
+        Span resolution, 2 to ``MAX_N_SPAN``. Breakpoint rule: the span is cut into ``n_span`` pieces
+        of equal length in the integration variable (``t`` with ``r/R = (1 - cos t)/2`` for an elliptic
+        chord, ``r`` otherwise), further at a tabulated chord's nodes and, per time sample, at the radii
+        where the flow crosses a kink of the integrand (``span_nodes``), with ``SPAN_GAUSS_POINTS``
+        Gauss-Legendre points per piece. Gauss rule: ``n_span`` Gauss-Legendre points in ``t`` over the
+        whole span. The points per time sample times ``n_time`` are at most ``MAX_GRID_POINTS``.
     translational, rotational, added_mass : bool
         Switch each force term on or off for studies.
     induced : bool
@@ -202,6 +365,11 @@ class QuasiSteadyBackend(BaseBackend):
     allow_large : bool
         Lift the size limits ``MAX_N_TIME``, ``MAX_N_SPAN``, ``MAX_GRID_POINTS`` and
         ``MAX_INDUCED_ITERATIONS`` (deliberately large studies).
+    span_rule : str
+        ``"breakpoints"`` (default): exact about the kinks of the integrand along the span, so the
+        loads move smoothly with the flight state and the derivatives converge monotonically;
+        ``"gauss"``: one Gauss rule over the span (the earlier rule, for comparison studies; the
+        derivatives converge erratically with it, docs/physics.md, Resolution).
     """
 
     name = "quasi-steady"
@@ -209,8 +377,12 @@ class QuasiSteadyBackend(BaseBackend):
     def __init__(self, n_time: int = DEFAULT_N_TIME, n_span: int = DEFAULT_N_SPAN, *, translational: bool = True,
                  rotational: bool = True, added_mass: bool = True, induced: bool = True,
                  rotational_rate: str = "pitch", inflow: str = "skewed",
-                 induced_tolerance: float = 1e-12, induced_max_iterations: int = 50, allow_large: bool = False):
+                 induced_tolerance: float = 1e-12, induced_max_iterations: int = 50, allow_large: bool = False,
+                 span_rule: str = "breakpoints"):
         super().__init__()
+        if span_rule not in SPAN_RULES:
+            raise ValueError(f"span_rule must be one of {SPAN_RULES}; got {span_rule!r}")
+        self.span_rule = span_rule
         limit = "models.backends.quasi_steady.MAX_N_TIME"
         self.n_time = check_count("n_time", n_time, 8, MAX_N_TIME, limit=limit, allow_large=allow_large)
         self.n_span = check_count("n_span", n_span, 2, MAX_N_SPAN, limit=limit.replace("N_TIME", "N_SPAN"),
@@ -248,10 +420,11 @@ class QuasiSteadyBackend(BaseBackend):
     #: the resolution check costs one batched call of six states at a quarter of the grid (a few percent
     #: of an analysis, docs/physics.md), so it runs in every analysis
     resolution_study_by_default = True
-    #: second order: the cycle mean (trapezoid rule on a periodic grid) and the span quadrature meet
-    #: kinks of the integrand (the folded angle of attack and the lift ramps where the flow crosses the
-    #: chord or its normal, which the induced velocity moves along the span), so the error falls as
-    #: the square of the resolution, not spectrally (docs/physics.md, Resolution)
+    #: second order, the time rule's: the breakpoint span rule is exact about the kinks of the
+    #: integrand and converges as n_span^-4 (two Gauss points per piece; measured), but the cycle mean
+    #: (trapezoid rule on a uniform periodic grid) still meets kinks in time (a kink radius crossing
+    #: the tip, the pitch-rotation profile), measured order 2 to 2.5 (docs/physics.md, Resolution); the
+    #: faster span part of a halving is overestimated, on the safe side
     resolution_order = 2
 
     def coarser(self) -> "QuasiSteadyBackend | None":
@@ -266,7 +439,8 @@ class QuasiSteadyBackend(BaseBackend):
                                 added_mass=self.added_mass, induced=self.induced,
                                 rotational_rate=self.rotational_rate, inflow=self.inflow,
                                 induced_tolerance=self.induced_tolerance,
-                                induced_max_iterations=self.induced_max_iterations, allow_large=self.allow_large)
+                                induced_max_iterations=self.induced_max_iterations, allow_large=self.allow_large,
+                                span_rule=self.span_rule)
         be._v_guess = None if self._v_guess is None else self._v_guess.copy()
         return be
 
@@ -274,7 +448,7 @@ class QuasiSteadyBackend(BaseBackend):
         """Constructor options, for reports."""
         return {"n_time": self.n_time, "n_span": self.n_span, "translational": self.translational,
                 "rotational": self.rotational, "added_mass": self.added_mass, "induced": self.induced,
-                "rotational_rate": self.rotational_rate, "inflow": self.inflow}
+                "rotational_rate": self.rotational_rate, "inflow": self.inflow, "span_rule": self.span_rule}
 
     def _geometry(self, flyer: Flyer) -> _Geometry:
         # flyers are frozen and hashable by identity of their content; cache the last geometry so a
@@ -282,6 +456,15 @@ class QuasiSteadyBackend(BaseBackend):
         if self._cache is not None and self._cache[0] == flyer:
             return self._cache[1]
         g = _Geometry(flyer, self.n_time, self.n_span)
+        if self.span_rule == "breakpoints" and not self.allow_large:
+            # the points per wing are n_span per piece, and the pieces depend on the flyer (its kink
+            # lines and chord nodes), so the memory limit is checked here on the real count
+            pieces = g.kink_lines.shape[1] + g.fixed_breaks.shape[1] + 1
+            if self.n_time * SPAN_GAUSS_POINTS * pieces > MAX_GRID_POINTS:
+                raise ValueError(f"n_time x span points = {self.n_time} x {SPAN_GAUSS_POINTS * pieces} = "
+                                 f"{self.n_time * SPAN_GAUSS_POINTS * pieces} exceeds the limit {MAX_GRID_POINTS} "
+                                 "(models.backends.quasi_steady.MAX_GRID_POINTS); memory grows with it: pass "
+                                 "allow_large=True (--backend-option allow_large=true) to go beyond it deliberately")
         self._cache = (flyer, g)
         return g
 
@@ -316,6 +499,20 @@ class QuasiSteadyBackend(BaseBackend):
             pr["om_body"] = np.sum(Om[:, None, None, None, :] * g.e_r[None], -1)
         return pr
 
+    def _span(self, g: _Geometry, a0, a1, b0, b1):
+        """Span quadrature of every (state, pair, side, time) sample: radii ``r`` [m] and the weights
+        ``c dr`` [m^2] and ``c^2 dr`` [m^3], shaped (B,P,S,T,N) (breakpoint rule) or broadcastable to
+        it ((1,P,1,1,N), the whole-span Gauss rule). ``a0``... are the flow components (B,P,S,T)."""
+        if self.span_rule == "gauss":
+            return g.r[None, :, None, None, :], g.c_dr[None, :, None, None, :], g.c2_dr[None, :, None, None, :]
+        r, dr = span_nodes(a0, a1, b0, b1, g.kink_lines, g.span_length, *g.gauss, g.fixed_breaks,
+                           g.cosine)
+        chord = np.empty_like(r)
+        for p, pf in enumerate(g.planforms):
+            chord[:, p] = pf.chord_ratio(r[:, p] / g.span_length[p]) * g.mean_chord[p]
+        c_dr = chord * dr
+        return r, c_dr, chord * c_dr
+
     def _element_loads(self, g: _Geometry, pr: dict, v_ind: np.ndarray, grad: np.ndarray | None = None):
         """Per-time loads of each pair and side, (B,P,S,T,3) force and moment about the CG.
 
@@ -337,12 +534,10 @@ class QuasiSteadyBackend(BaseBackend):
                 db1 = db1 + _spectral_rate(g_nw, axis=3) * g.freq
             if da1 is not None:
                 da1 = da1 + _spectral_rate(g_le, axis=3) * g.freq
-        r = g.r[None, :, None, None, :]  # (1,P,1,1,N)
+        r, c_dr, c2_dr = self._span(g, a0, a1, b0, b1)  # (B,P,S,T,N) or broadcastable
         a = a0[..., None] + r * a1[..., None]  # (B,P,S,T,N)
         b = b0[..., None] + r * b1[..., None]
         speed = np.hypot(a, b)
-        c_dr = g.c_dr[None, :, None, None, :]
-        c2_dr = g.c2_dr[None, :, None, None, :]
         f_le = np.zeros_like(a)
         f_nw = np.zeros_like(a)
         if self.translational:

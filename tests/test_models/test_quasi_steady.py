@@ -318,13 +318,84 @@ def test_added_mass_sees_the_rate_of_the_skewed_inflow(bee):
     state = FlightState(u=0.8, w=0.3)  # a strong in-plane wind: a large variation
     F, _, pr, _ = be._solve(g, [state])
     assert pr["grad"] is not None and np.abs(pr["grad"]).max() > 0
-    r = g.r[None, :, None, None, :]
-    vn = (pr["b0"] + pr["hinge_inflow"][:, :, None, None] * g.normal_nw[None])[..., None] \
-        + r * (pr["b1"] + pr["grad"] * g.normal_nw[None])[..., None]  # (B,P,S,T,N)
+    v = pr["hinge_inflow"][:, :, None, None]
+    # V_n = b0 + r b1 at a fixed radius r: both coefficients differentiated in time here; the span
+    # rule's radii (which move with the time sample) only say where d V_n/dt is evaluated
+    b0, b1 = pr["b0"] + v * g.normal_nw[None], pr["b1"] + pr["grad"] * g.normal_nw[None]  # (B,P,S,T)
+    a0, a1 = pr["a0"] + v * g.normal_le[None], pr["a1"] + pr["grad"] * g.normal_le[None]
     k = np.fft.fftfreq(g.n_time, 1.0 / g.n_time)
     k[g.n_time // 2] = 0.0  # Nyquist mode of a real signal: no derivative
-    dvn = np.real(np.fft.ifft(2j * np.pi * k[:, None] * np.fft.fft(vn, axis=3), axis=3)) * g.freq  # d/dt [1/s]
-    f_nw = -(C_ADDED * g.rho * dvn * g.c2_dr[None, :, None, None, :]).sum(-1)
+    rate = lambda f: np.real(np.fft.ifft(2j * np.pi * k * np.fft.fft(f, axis=3), axis=3)) * g.freq  # d/dt [1/s]
+    r, _, c2_dr = be._span(g, a0, a1, b0, b1)
+    dvn = rate(b0)[..., None] + r * rate(b1)[..., None]
+    f_nw = -(C_ADDED * g.rho * dvn * c2_dr).sum(-1)
     am = QuasiSteadyBackend(translational=False, rotational=False, added_mass=True)
     F_am, _ = am._element_loads(g, pr, pr["hinge_inflow"], pr["grad"])
     assert np.allclose(F_am, f_nw[..., None] * g.n_w[None], rtol=1e-9, atol=1e-12 * bee.weight)
+
+
+def _abs_line_integral(p0: float, p1: float, R: float) -> float:
+    """int_0^R |p0 + p1 r| dr by hand: two triangles when the root lies inside, else a trapezoid."""
+    r0 = -p0 / p1
+    if 0.0 < r0 < R:
+        return 0.5 * abs(p1) * (r0**2 + (R - r0) ** 2)
+    return abs(p0 * R + 0.5 * p1 * R**2)
+
+
+@pytest.mark.parametrize("m", [8, 12])
+def test_breakpoint_rule_integrates_kinked_integrands_exactly(m):
+    """The span rule splits the span where a = a0 + r a1, b = b0 + r b1 or a line between them changes
+    sign, and at fixed nodes: |a| + 2 |b| + |cos x b - sin x a| + |r - 0.3 R| is integrated to round-off
+    (each piece is smooth in the rule's cosine variable: 8 Gauss points per piece reach round-off, measured
+    relative errors 1e-4, 1e-6, 2e-11 at 3, 4, 6 points), while a whole-span Gauss rule of as many points
+    is not. Integrals by hand."""
+    from models.backends.quasi_steady import span_nodes
+
+    R, x = 2.0, math.radians(35.0)
+    a0, a1, b0, b1 = -0.5, 1.0, 1.2, -1.0  # a = 0 at r = 0.5, b = 0 at r = 1.2
+    lines = np.array([[[1.0, 0.0], [0.0, 1.0], [-math.sin(x), math.cos(x)], [0.0, 0.0]]])  # (P=1,K=4,2)
+    fixed = np.array([[0.3 / R]])  # a fixed node at r = 0.3
+    arr = lambda v: np.full((1, 2, 3), v)  # (P, S, T): every sample the same
+    r, dr = span_nodes(arr(a0), arr(a1), arr(b0), arr(b1), lines, np.array([R]), *np.polynomial.legendre.leggauss(m),
+                       fixed)
+    pc, ps = math.cos(x) * b0 - math.sin(x) * a0, math.cos(x) * b1 - math.sin(x) * a1
+
+    def f(r):
+        return np.abs(a0 + a1 * r) + 2 * np.abs(b0 + b1 * r) + np.abs(pc + ps * r) + np.abs(r - 0.3)
+
+    exact = (_abs_line_integral(a0, a1, R) + 2 * _abs_line_integral(b0, b1, R) + _abs_line_integral(pc, ps, R)
+             + _abs_line_integral(-0.3, 1.0, R))
+    assert r.shape == (1, 2, 3, 6 * m)  # (K + J + 1) pieces of m points
+    assert np.allclose((f(r) * dr).sum(-1), exact, rtol=1e-13, atol=0)
+    # the same number of points over the whole span, without the breakpoints, misses the kinks
+    xs, ws = np.polynomial.legendre.leggauss(6 * m)
+    t = 0.5 * np.pi * (xs + 1.0)
+    whole = np.sum(f(0.5 * R * (1 - np.cos(t))) * 0.25 * np.pi * R * np.sin(t) * ws)
+    assert abs(whole - exact) > 1e-6 * exact
+
+
+def test_breakpoint_rule_integrates_a_tabulated_chord_and_an_ellipse():
+    """Chord weights at the rule's radii: a piecewise-linear table chord (kinks at its nodes) gives its
+    trapezoid sum, an elliptic one its area pi R c0 / 4 and first moment pi R^2 c0 / 8 (square-root ends,
+    smooth in the cosine variable)."""
+    from models.backends.quasi_steady import _chord_kinks, span_nodes
+    from models.planform import Planform
+
+    R = 0.013
+    table = Planform("table", r=(0.0, 0.2, 0.45, 0.7, 1.0), chord=(0.0, 1.3, 1.1, 1.4, 0.0))
+    arr = lambda v: np.full((1, 1, 2), v)
+    lines = np.array([[[1.0, 0.0], [0.0, 1.0]]])
+    # a and b cross zero inside the span, so the pieces do not line up with the table's nodes
+    r, dr = span_nodes(arr(-0.3), arr(50.0), arr(0.4), arr(-45.0), lines, np.array([R]),
+                       *np.polynomial.legendre.leggauss(4), _chord_kinks([table]))
+    c = table.chord_ratio(r / R)
+    rr, cc = np.array(table.r), np.array(table.chord)
+    trapezoid = R * np.sum(0.5 * (cc[1:] + cc[:-1]) * np.diff(rr))  # int c dr of the piecewise-linear chord
+    assert np.allclose((c * dr).sum(-1), trapezoid, rtol=1e-13)
+    ell = Planform("ellipse")
+    r, dr = span_nodes(arr(-0.3), arr(50.0), arr(0.4), arr(-45.0), lines, np.array([R]),
+                       *np.polynomial.legendre.leggauss(8), _chord_kinks([ell]))
+    c0 = 4.0 / np.pi  # chat at mid-span for a unit mean
+    c = ell.chord_ratio(r / R)
+    assert np.allclose((c * dr).sum(-1), np.pi * R * c0 / 4, rtol=1e-13)
+    assert np.allclose((c * r * dr).sum(-1), np.pi * R**2 * c0 / 8, rtol=1e-13)
