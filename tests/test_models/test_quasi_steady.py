@@ -399,3 +399,24 @@ def test_breakpoint_rule_integrates_a_tabulated_chord_and_an_ellipse():
     c = ell.chord_ratio(r / R)
     assert np.allclose((c * dr).sum(-1), np.pi * R * c0 / 4, rtol=1e-13)
     assert np.allclose((c * r * dr).sum(-1), np.pi * R**2 * c0 / 8, rtol=1e-13)
+
+
+@pytest.mark.parametrize("name", ["dragonfly", "pantala-escape"])
+def test_breakpoint_rule_derivatives_converge_monotonically_in_n_span(name):
+    """With the span split at the kinks, the derivatives' span error falls steadily with n_span, at the
+    rate of a two-point Gauss rule on smooth pieces (fourth order: a factor 16 per doubling; measured
+    34 and 22 for the dragonfly, 9 and 31 for pantala-escape), where the whole-span Gauss rule of the
+    same size jumps up and down (measured for the dragonfly at 24, 32, 40, 48, 64 points: 0.33%, 0.57%,
+    1.3%, 0.69%, 0.08%). A coarse time grid keeps the test fast; the span error does not depend on it."""
+    flyer = load_model(name)
+    from derivatives import NAMES, estimate_derivatives
+
+    def nine(n_span):
+        d = estimate_derivatives(flyer, QuasiSteadyBackend(32, n_span), resolution_study=False)
+        return np.array([d.nondimensional[k] for k in NAMES])
+
+    ref = nine(64)
+    row = np.repeat(np.max(np.abs(ref.reshape(3, 3)), axis=1), 3)
+    err = [np.max(np.abs(nine(n) - ref) / np.maximum(np.abs(ref), 0.1 * row)) for n in (4, 8, 16)]
+    assert err[0] > 6 * err[1] and err[1] > 6 * err[2], err  # at least order 2.5 at every doubling
+    assert err[2] < 1e-4
