@@ -47,10 +47,12 @@ SPAN_GAUSS_POINTS = 2
 #: the measured convergence study these are chosen from)
 DEFAULT_N_TIME = 160
 DEFAULT_N_SPAN = 12
-#: Largest n_time, n_span and n_time * n_span accepted without ``allow_large=True``: the batched arrays
-#: hold (states x pairs x 2 sides x n_time x n_span) doubles, 55 MB each at this product for a 13-state
-#: derivative batch of two pairs, with a dozen such temporaries alive at once; the study's reference
-#: grid (four times the default in both) stays inside
+#: Largest n_time, n_span and n_time x (span points per time sample) accepted without
+#: ``allow_large=True``: the batched arrays hold (states x pairs x 2 sides x n_time x span points)
+#: doubles, 55 MB each at this product for a 13-state derivative batch of two pairs, with a dozen such
+#: temporaries alive at once. The span points are n_span for the Gauss rule and SPAN_GAUSS_POINTS per
+#: piece for the breakpoint rule (checked once the flyer is known); the study's reference grid (four
+#: times the default in both, at most 640 x 188 for the bumblebee) stays inside
 MAX_N_TIME = 4096
 MAX_N_SPAN = 1024
 MAX_GRID_POINTS = 2**17

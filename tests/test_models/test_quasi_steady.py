@@ -420,3 +420,19 @@ def test_breakpoint_rule_derivatives_converge_monotonically_in_n_span(name):
     err = [np.max(np.abs(nine(n) - ref) / np.maximum(np.abs(ref), 0.1 * row)) for n in (4, 8, 16)]
     assert err[0] > 6 * err[1] and err[1] > 6 * err[2], err  # at least order 2.5 at every doubling
     assert err[2] < 1e-4
+
+
+def test_span_rule_option_limit_and_coarser(bee):
+    """span_rule is checked, kept by coarser() and reported; the memory limit counts the breakpoint
+    rule's real points per time sample (n_span pieces plus the flyer's kink lines and chord nodes, two
+    points each), which only the flyer fixes."""
+    with pytest.raises(ValueError, match="span_rule"):
+        QuasiSteadyBackend(span_rule="midpoint")
+    be = QuasiSteadyBackend(n_time=64, n_span=16, span_rule="gauss")
+    assert be.coarser().span_rule == "gauss" and be.options()["span_rule"] == "gauss"
+    assert QuasiSteadyBackend().options()["span_rule"] == "breakpoints"
+    # 4096 x 16 passes the constructor's n_time x n_span, but with the flyer's pieces it is 2 x 4096 x
+    # (16 + lines + nodes + 1) points, far above 2**17
+    big = QuasiSteadyBackend(n_time=4096, n_span=16)
+    with pytest.raises(ValueError, match="MAX_GRID_POINTS"):
+        big.evaluate(bee, [HOVER])
