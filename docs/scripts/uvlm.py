@@ -60,7 +60,7 @@ OPTION_NOTES = {
     "wake_bound_core": "Core of the bound lines as seen by wake nodes, in mean chords; `None` uses "
                        "`initial_core`.",
     "interference_core": "Extra core of *other* wings' lines as seen by a wing, in panel chords "
-                         "(`mean_chord / n_chord`) of the wing that carries the lines (below). 0 or `None`: "
+                         "(`mean_chord / n_chord`) of the wing that carries the lines (Method, above). 0 or `None`: "
                          "the classical lattice everywhere.",
     "kinematic_viscosity": "`nu` of 002, eq. 4 [m^2/s] (air; the model file has none).",
     "le_suction": "Leading-edge suction analogy (002, eq. 3).",
