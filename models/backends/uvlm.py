@@ -84,8 +84,10 @@ SUCTION_BLEND = math.radians(2.0)
 #: towards 90 deg, where the formula diverges while the circulation vanishes)
 MIN_COS_SWEEP = 0.2
 KINEMATIC_VISCOSITY = 1.5e-5  # m^2 s^-1, air at 20 deg C (eq. 4 needs nu; the model file has none)
-#: initial core radius of every vortex line, fraction of the pair's mean chord: 3% as Ramasamy &
-#: Leishman (2007) recommend across scales (the value PteraSoftware uses)
+#: initial core radius of every vortex line as seen by wake nodes, in the pair's mean chords. Large on
+#: purpose: Ramasamy & Leishman's (2007) 3% (PteraSoftware's value) leaves the hover wake so rough that
+#: the step study of the derivatives is dominated by noise; a one-chord core keeps the wake, and the
+#: finite-difference derivatives, smooth (docs/uvlm.md, wake treatment)
 INITIAL_CORE = 1.0
 #: core of the bound lines seen by points on the wing, fraction of the mean chord: small enough to
 #: leave the lattice exact at collocation points (h^2/(h^2 + r_c^2) = 1 - 6e-5 at half a panel of a
