@@ -80,7 +80,7 @@ class ReferenceScales:
         return self.gravity * self.t_ref / self.U_ref
 
     def derivative_scale(self, row: str, col: str) -> float:
-        """Divide a dimensional derivative by this to make it nondimensional (docs/docs/conventions.md).
+        """Divide a dimensional derivative by this to make it nondimensional (docs/conventions.md).
 
         ``X_u+ = X_u/(rho U S_t/2)``, ``X_q+ = X_q/(rho U^2 S_t t_w/2)``, ``M_u+ = M_u/(rho U S_t c/2)``,
         ``M_q+ = M_q/(rho U^2 S_t c t_w/2)``.

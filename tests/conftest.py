@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-# The bumblebee example of docs/interfaces.md (numbers after Sun & Xiong 2005 as the design doc gives
+# The bumblebee example of flapstab's starting design (numbers after Sun & Xiong 2005 as the design doc gives
 # them); used as a one-pair flyer for loader and backend tests.
 BEE = textwrap.dedent(
     """
     format = "flapstab-model/1"
     name = "Bumblebee, hovering"
-    source = "docs/interfaces.md example"
+    source = "the starting design example"
 
     [environment]
     air_density = 1.225

@@ -131,7 +131,7 @@ def test_control_characters_in_the_name_are_refused(bee_text, write_model, capsy
 
 
 def test_source_may_span_lines(bee_text, write_model):
-    path = write_model(bee_text.replace('source = "docs/interfaces.md example"',
+    path = write_model(bee_text.replace('source = "the starting design example"',
                                         'source = """first line\n\tsecond line"""'))
     assert load_model(path).source == "first line\n\tsecond line"
 
