@@ -118,6 +118,12 @@ class ModelFileError(ValueError, FlapstabError):
         return cls("\n".join(lines), file=file, key=keys[0] if keys else None, problems=problems)
 
 
+class BackendOptionError(ValueError, FlapstabError):
+    """A backend option the backend refuses for the flyer it is asked to evaluate (e.g. a grid whose
+    real number of points, known only with the flyer, exceeds the memory limit): bad input, not a
+    failed analysis."""
+
+
 class BackendError(RuntimeError, FlapstabError):
     """An aerodynamic backend failed or returned non-finite loads."""
 

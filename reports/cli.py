@@ -403,6 +403,7 @@ def _cmd_analyze(args) -> int:
 def _run(args) -> int:
     from models.backends import UnknownBackendError
     from models.errors import AnalysisError, BackendError, ModelFileError, TrimError
+    from models.errors import BackendOptionError as FlyerBackendOptionError
 
     from .io import OutputPathError, check_outputs
 
@@ -411,7 +412,7 @@ def _run(args) -> int:
         handlers = {"models": _cmd_models, "trim": _cmd_trim, "analyze": _cmd_analyze}
         handler = handlers.get(args.command) or _command_module(args.command).run
         return handler(args)
-    except (ModelFileError, UnknownBackendError, BackendOptionError, OutputPathError) as exc:
+    except (ModelFileError, UnknownBackendError, BackendOptionError, FlyerBackendOptionError, OutputPathError) as exc:
         print(f"flapstab: error: {plain(exc)}", file=sys.stderr)
         return EXIT_INPUT
     except (TrimError, BackendError, AnalysisError) as exc:

@@ -28,6 +28,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import BackendOptionError
 from ..flyer import Flyer
 from .base import BaseBackend, CycleLoads, FlightState, HOVER, WingbeatHistory, check_count, check_number, register_backend
 
@@ -463,7 +464,7 @@ class QuasiSteadyBackend(BaseBackend):
             # lines and chord nodes), so the memory limit is checked here on the real count
             pieces = g.kink_lines.shape[1] + g.fixed_breaks.shape[1] + 1
             if self.n_time * SPAN_GAUSS_POINTS * pieces > MAX_GRID_POINTS:
-                raise ValueError(f"n_time x span points = {self.n_time} x {SPAN_GAUSS_POINTS * pieces} = "
+                raise BackendOptionError(f"n_time x span points = {self.n_time} x {SPAN_GAUSS_POINTS * pieces} = "
                                  f"{self.n_time * SPAN_GAUSS_POINTS * pieces} exceeds the limit {MAX_GRID_POINTS} "
                                  "(models.backends.quasi_steady.MAX_GRID_POINTS); memory grows with it: pass "
                                  "allow_large=True (--backend-option allow_large=true) to go beyond it deliberately")

@@ -445,3 +445,15 @@ def test_sweep_document_names_units_and_branch_modes(capsys):
     names = {m["name"] for m in doc["points"][0]["modes"]}
     assert len(line["branch_modes"]) == len(line["branches"]) == 4
     assert {b.split(" (Im")[0] for b in line["branch_modes"]} == names
+
+
+def test_a_grid_too_large_for_the_flyer_is_bad_input(capsys):
+    # the breakpoint span rule's point count depends on the flyer (its kink lines and chord nodes), so
+    # the memory limit is checked at the first evaluation; 4096 time steps pass the constructor's own
+    # limit, and the dragonfly's span points make the product exceed MAX_GRID_POINTS
+    from models.backends.quasi_steady import MAX_GRID_POINTS, MAX_N_TIME
+
+    assert 4096 <= MAX_N_TIME and 4096 * 2 * 12 > MAX_GRID_POINTS
+    assert main(["analyze", "dragonfly", "--backend-option", "n_time=4096", "--backend-option", "n_span=11"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "MAX_GRID_POINTS" in err and "allow_large" in err and len(err.splitlines()) == 1
