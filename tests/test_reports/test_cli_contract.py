@@ -451,9 +451,9 @@ def test_a_grid_too_large_for_the_flyer_is_bad_input(capsys):
     # the breakpoint span rule's point count depends on the flyer (its kink lines and chord nodes), so
     # the memory limit is checked at the first evaluation; 4096 time steps pass the constructor's own
     # limit, and the dragonfly's span points make the product exceed MAX_GRID_POINTS
-    from models.backends.quasi_steady import MAX_GRID_POINTS, MAX_N_TIME
+    from models.backends.quasi_steady import QuasiSteadyBackend
 
-    assert 4096 <= MAX_N_TIME and 4096 * 2 * 12 > MAX_GRID_POINTS
+    QuasiSteadyBackend(4096, 11)  # the constructor alone accepts the grid
     assert main(["analyze", "dragonfly", "--backend-option", "n_time=4096", "--backend-option", "n_span=11"]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "MAX_GRID_POINTS" in err and "allow_large" in err and len(err.splitlines()) == 1
