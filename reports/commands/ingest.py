@@ -4,8 +4,6 @@
 from __future__ import annotations
 
 import json
-import sys
-import warnings
 
 from derivatives.external import DEFAULT_CYCLES, DEFAULT_TOLERANCE
 
@@ -98,24 +96,26 @@ def ingest_text(ing) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _ingest_and_analyse(ingest, args):
+    ing = ingest(args.directory, cycles=args.cycles, tolerance=args.tolerance)
+    return ing, stability_result(ing)
+
+
 def run(args) -> int:
     from derivatives.external import ingest
 
-    from ..cli import emit
+    from ..cli import emit, result_warnings, with_warnings
     from ..jsondoc import analysis_document
     from ..text import analysis_text
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        ing = ingest(args.directory, cycles=args.cycles, tolerance=args.tolerance)
-        result = stability_result(ing)
-    for w in caught:
-        print(f"flapstab: warning: {w.message}", file=sys.stderr)
+    # warnings of the ingest and the analysis on stderr, and the same list in the report and document
+    (ing, result), caught = with_warnings(lambda: _ingest_and_analyse(ingest, args))
+    messages = result_warnings(result, caught)
     if args.json:
-        doc = analysis_document(result)
+        doc = analysis_document(result, warnings=messages)
         doc["ingest"] = ingest_block(ing)
         out = json.dumps(doc, indent=2) + "\n"
     else:
-        out = analysis_text(result) + ingest_text(ing)
+        out = analysis_text(result, messages) + ingest_text(ing)
     emit(out, args.output)
     return 0
