@@ -38,9 +38,10 @@ C_ROT = np.pi / 4.0  # 003, after eq. 7: pi (3/4 - x0) with the pitch axis at ha
 C_ADDED = np.pi / 4.0  # 003, after eq. 7: theoretical added-mass coefficient of a flat plate
 LIFT_RAMP_LOW = np.radians(2.0)  # [rad] see the lift-continuity note in _element_loads
 LIFT_RAMP_HIGH = np.radians(10.0)  # [rad]
-#: span rules: "breakpoints" splits each wing's span at the radii where the integrand has a kink (see
-#: _span_nodes) with n_span Gauss points per piece; "gauss" is one Gauss rule of n_span points over the
-#: whole span (the rule before the breakpoints, kept for comparison studies)
+#: span rules: "breakpoints" cuts each wing's span into n_span equal pieces and, per time sample, also
+#: at the radii where the integrand has a kink (see span_nodes), with SPAN_GAUSS_POINTS Gauss points on
+#: every piece; "gauss" is one Gauss rule of n_span points over the whole span (the rule before the
+#: breakpoints, kept for comparison studies)
 SPAN_RULES = ("breakpoints", "gauss")
 #: Gauss-Legendre points on every piece of the breakpoint rule
 SPAN_GAUSS_POINTS = 2
