@@ -41,13 +41,13 @@ pitch = { mean = 98.0, harmonics = [[-77.0, -49.0], [-3.0, 67.0]] }
 deviation = { mean = 0.0, cos = [0.0, 5.0] }
 """
 
-# Odd but syntactically valid values. Extremes of the physical scales (frequency = 1e300, length =
-# 1e-300 and the like) are left out of the numbers that replace *numeric* keys: they reach
-# derivatives/trim.py and stability/modes.py, which are being made robust to them separately (the
-# reproducers are listed with that work); the string, type, control-character, integer-range and
-# structure mutations below reach every key.
+# Odd but syntactically valid values, including the extremes of the physical scales (frequency =
+# 1e300, length = 1e-300, the smallest subnormal, the largest double): the trim's scale and force-level
+# checks and the modal analysis's round-off bounds must turn them into clean errors too. The string,
+# type, control-character, integer-range and structure mutations reach every key.
 ODD_VALUES = [
     0, -1, 1, 2**63 - 1, -(2**63), 10**23, int("9" * 30), 0.0, -0.0, 0.5, 90.0, 180.0, -3000.0, 1e6, -1e6,
+    1e300, 1e-300, 5e-324, 1.7976931348623157e308,
     float("nan"), float("inf"), float("-inf"), True, "", "ellipse", "\x1b[31mred", "a\u202eb", "x" * 300,
     [], [0.0], [1.0, 2.0, 3.0], [[1.0, 2.0]], [[[[[]]]]], {}, {"mean": 0.0}, {"r": [0.0, 1.0], "chord": [1.0, 1.0]},
 ]
