@@ -207,7 +207,7 @@ def test_all_problems_reported_at_once_with_suggestions(bee_text, write_model, c
     msg = str(exc)
     assert msg.splitlines()[0].endswith("4 problems (keys 'body.pitch_inertia', 'wings[0].length', "
                                         "'wings[0].kinematics.stroke_plane_angel', "
-                                        "'wings[0].kinematics.mean_stroke_angel')") or "4 problems" in msg.splitlines()[0]
+                                        "'wings[0].kinematics.mean_stroke_angel')")
     assert set(exc.keys) == {"body.pitch_inertia", "wings[0].length", "wings[0].kinematics.stroke_plane_angel",
                              "wings[0].kinematics.mean_stroke_angel"}
     lines = {line.split("':")[0].split("'")[-1]: line for line in msg.splitlines()[1:]}

@@ -436,8 +436,7 @@ def test_initial_responses_mark_where_the_linear_range_ends(growth):
         if outside.any():
             t_exit = t[np.argmax(outside)]
             assert len(marks) == 4 and all(m.get_xdata()[0] == pytest.approx(t_exit, abs=t[1] - t[0]) for m in marks)
-            assert "linear range left" in fig.axes[j].get_title() or any(
-                "linear range left" in a.get_title() for a in fig.axes)
+            assert "linear range left" in fig.axes[j].get_title()
             assert "beyond the linear range" in fig._suptitle.get_text()
         else:
             assert marks == []
