@@ -6,16 +6,18 @@ import argparse
 import math
 
 
-def integer(lo: int, what: str):
-    """An integer >= ``lo``; ``what`` names it in the error (e.g. 'number of wingbeats')."""
+def integer(lo: int, what: str, hi: int | None = None):
+    """An integer in ``[lo, hi]`` (``hi`` None: no upper limit); ``what`` names it in the error (e.g.
+    'number of wingbeats')."""
 
     def parse(text: str) -> int:
         try:
             n = int(text)
         except ValueError:
             n = lo - 1
-        if n < lo:
-            raise argparse.ArgumentTypeError(f"got {text!r}; expected an integer {what} >= {lo}")
+        if n < lo or (hi is not None and n > hi):
+            within = f">= {lo}" if hi is None else f"from {lo} to {hi}"
+            raise argparse.ArgumentTypeError(f"got {text!r}; expected an integer {what} {within}")
         return n
 
     return parse

@@ -12,7 +12,11 @@ from ..argtypes import integer, number
 NAME = "cases"
 
 
-_cycles = integer(2, "number of wingbeats")
+#: most wingbeats a filled result file may hold: at the largest n_time of the quasi-steady backend
+#: (4096 samples per wingbeat) 200 wingbeats stay within the rows ingest reads
+#: (derivatives.external.MAX_RESULT_ROWS)
+MAX_FILL_CYCLES = 200
+_cycles = integer(2, "number of wingbeats", hi=MAX_FILL_CYCLES)
 _step = number("a nondimensional step in (0, 1)", 0.0, 1.0)
 
 

@@ -13,6 +13,8 @@ import sys
 
 NAME = "sweep"
 SWEEP_FORMAT = "flapstab-sweep/1"
+#: most worker processes a sweep starts (far beyond the cores of one machine; a Dask cluster takes its own)
+MAX_WORKERS = 256
 
 
 def add_parser(subparsers) -> None:
@@ -167,8 +169,9 @@ def run(args) -> int:
     from stability.sweep import parse_setting, run_sweep
 
     axes = [parse_setting(s, args.max_points) for s in args.settings]
-    if args.workers is not None and args.workers < 1:
-        raise ModelFileError(f"got {args.workers}; expected a whole number of worker processes >= 1", key="--workers")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise ModelFileError(f"got {args.workers}; expected a whole number of worker processes from 1 to "
+                             f"{MAX_WORKERS} (each is a process with its own copy of the model)", key="--workers")
     if args.executor == "dask" and not args.scheduler:
         print("flapstab: error: --executor dask needs --scheduler ADDRESS (a running Dask scheduler)", file=sys.stderr)
         return EXIT_INPUT

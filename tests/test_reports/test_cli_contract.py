@@ -457,3 +457,20 @@ def test_a_grid_too_large_for_the_flyer_is_bad_input(capsys):
     assert main(["analyze", "dragonfly", "--backend-option", "n_time=4096", "--backend-option", "n_span=11"]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "MAX_GRID_POINTS" in err and "allow_large" in err and len(err.splitlines()) == 1
+
+
+def test_worker_and_wingbeat_counts_are_bounded(capsys, tmp_path):
+    from derivatives.external import MAX_RESULT_ROWS
+    from models.backends.quasi_steady import MAX_N_TIME
+    from reports.commands.cases import MAX_FILL_CYCLES
+    from reports.commands.sweep import MAX_WORKERS
+
+    # a filled result file at the largest time grid must stay readable by ingest
+    assert MAX_N_TIME * MAX_FILL_CYCLES <= MAX_RESULT_ROWS
+    assert main(["sweep", "dragonfly", "--set", "body.mass=8e-4,9e-4", "--workers", str(MAX_WORKERS + 1)]) == 2
+    assert f"1 to {MAX_WORKERS}" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main(["cases", "dragonfly", "--out", str(tmp_path / "runs"), "--fill-with", "quasi-steady",
+              "--cycles", str(MAX_FILL_CYCLES + 1)])
+    assert info.value.code == 2 and f"from 2 to {MAX_FILL_CYCLES}" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()
