@@ -184,7 +184,7 @@ def _extra_commands():
 _NUMPY_REPR = re.compile(r"\bnp\.(?:float|int|uint|complex|bool|str)_?\d*\(([^()]*)\)")
 
 
-def plain(text: str) -> str:
+def plain_message(text: str) -> str:
     """``text`` with numpy scalar reprs (``np.float64(0.0)``, numpy >= 2) shown as plain numbers: a
     message formatted with ``!r`` somewhere in the core must not show the user numpy's types."""
     return _NUMPY_REPR.sub(r"\1", str(text))
@@ -192,7 +192,7 @@ def plain(text: str) -> str:
 
 def warn(message: str) -> None:
     """Print one warning line on stderr."""
-    print(f"flapstab: warning: {plain(message)}", file=sys.stderr)
+    print(f"flapstab: warning: {plain_message(message)}", file=sys.stderr)
 
 
 def with_warnings(fn, *args, **kwargs):
@@ -207,7 +207,7 @@ def with_warnings(fn, *args, **kwargs):
         result = fn(*args, **kwargs)
     messages = []
     for w in caught:
-        m = plain(str(w.message))
+        m = plain_message(str(w.message))
         if m not in messages:
             messages.append(m)
             warn(m)
@@ -310,7 +310,8 @@ def with_progress(backend, label: str, quiet: bool = False):
     return ProgressBackend(backend, label)
 
 
-def _finish(backend) -> None:
+def finish_progress(backend) -> None:
+    """End the progress line of a backend :func:`with_progress` wrapped (nothing for a bare backend)."""
     if isinstance(backend, ProgressBackend):
         backend.finish()
 
@@ -335,7 +336,7 @@ def _cmd_models(args) -> int:
             src = " ".join(f.source.split())
             print(f"{name:<16s} {f.name}\n{'':16s} source: {src[:300]}{'...' if len(src) > 300 else ''}")
         except ModelFileError as exc:
-            print(f"{name:<16s} (invalid: {plain(exc)})")
+            print(f"{name:<16s} (invalid: {plain_message(exc)})")
     return EXIT_OK
 
 
@@ -371,7 +372,7 @@ def _cmd_trim(args) -> int:
     try:
         tr, caught = _json_on_trim_failure(args, "trim", backend, with_warnings, trim, flyer, backend)
     finally:
-        _finish(backend)
+        finish_progress(backend)
     if args.json:
         out = json.dumps(trim_document(tr, args.model, backend.name, caught), indent=2) + "\n"
     else:
@@ -393,7 +394,7 @@ def _cmd_analyze(args) -> int:
         result, caught = _json_on_trim_failure(args, "analyze", backend, with_warnings, analyze, args.model, backend,
                                               resolution_study=args.resolution_study)
     finally:
-        _finish(backend)
+        finish_progress(backend)
     messages = result_warnings(result, caught)
     out = json.dumps(analysis_document(result, warnings=messages), indent=2) + "\n" if args.json else analysis_text(result, messages)
     emit(out, args.output)
@@ -413,14 +414,14 @@ def _run(args) -> int:
         handler = handlers.get(args.command) or _command_module(args.command).run
         return handler(args)
     except (ModelFileError, UnknownBackendError, BackendOptionError, FlyerBackendOptionError, OutputPathError) as exc:
-        print(f"flapstab: error: {plain(exc)}", file=sys.stderr)
+        print(f"flapstab: error: {plain_message(exc)}", file=sys.stderr)
         return EXIT_INPUT
     except (TrimError, BackendError, AnalysisError) as exc:
-        print(f"flapstab: analysis failed: {plain(exc)}", file=sys.stderr)
+        print(f"flapstab: analysis failed: {plain_message(exc)}", file=sys.stderr)
         return EXIT_FAILED
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        print(f"flapstab: error: {where}{plain(exc.strerror or exc)}", file=sys.stderr)
+        print(f"flapstab: error: {where}{plain_message(exc.strerror or exc)}", file=sys.stderr)
         return EXIT_INPUT
 
 

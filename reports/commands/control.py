@@ -169,7 +169,7 @@ def control_text(result, ca) -> str:
 
 def run(args) -> int:
     from models.errors import ModelFileError
-    from reports.cli import backend_from_args, with_progress, with_warnings
+    from reports.cli import finish_progress, backend_from_args, with_progress, with_warnings
     from stability.analysis import analyze
 
     if not args.inputs:
@@ -179,8 +179,7 @@ def run(args) -> int:
     try:
         return _run(args, backend, with_warnings(analyze, args.model, backend))
     finally:
-        if hasattr(backend, "finish"):
-            backend.finish()
+        finish_progress(backend)
 
 
 def _run(args, backend, analysed) -> int:

@@ -56,7 +56,7 @@ def run(args) -> int:
     # the output paths (--html, --pdf) were checked by reports.cli before this runs: a bad one is
     # refused before the analysis, and the two must differ
     say = _progress(args.quiet)
-    from ..cli import backend_from_args, result_warnings, with_progress, with_warnings
+    from ..cli import finish_progress, backend_from_args, result_warnings, with_progress, with_warnings
 
     backend = with_progress(backend_from_args(args), "flapstab report", quiet=args.quiet)
     say(f"analysis of {args.model} with backend {backend.name} (trim, derivatives, modes)...")
@@ -70,8 +70,7 @@ def run(args) -> int:
             except BackendError as exc:
                 note = f"No wingbeat plots: {exc}."
     finally:
-        if hasattr(backend, "finish"):
-            backend.finish()
+        finish_progress(backend)
     result_warnings(result, notes)  # the derived ones on stderr too (the report shows them all)
     report = build_report(result, histories, histories_note=note, notes=notes)
     files = {}

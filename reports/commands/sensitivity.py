@@ -187,14 +187,13 @@ def run(args) -> int:
     from stability.analysis import analyze
     from stability.sensitivity import analyze_sensitivity
 
-    from reports.cli import result_warnings, with_progress, with_warnings
+    from reports.cli import finish_progress, result_warnings, with_progress, with_warnings
 
     backend = with_progress(backend_from_args(args), "flapstab sensitivity", quiet=args.json)
     try:
         result, caught = with_warnings(analyze, args.model, backend)
     finally:
-        if hasattr(backend, "finish"):
-            backend.finish()
+        finish_progress(backend)
     messages = result_warnings(result, caught)
     sa = analyze_sensitivity(result)
     if args.json:

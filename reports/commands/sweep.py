@@ -62,14 +62,14 @@ def point_document(point) -> dict:
     """One point of the ``flapstab-sweep/1`` document (modes and trim as in ``analyze --json``)."""
     from reports.jsondoc import analysis_document
 
-    from reports.cli import plain
+    from reports.cli import plain_message
     from reports.jsondoc import derived_warnings
 
-    warnings = [plain(w) for w in point.warnings]
+    warnings = [plain_message(w) for w in point.warnings]
     if point.ok:
         warnings += [w for w in derived_warnings(point.result) if w not in warnings]
     d = {"index": point.index, "parameters": dict(point.parameters),
-         "status": "analysed" if point.ok else "failed", "error": None if point.error is None else plain(point.error),
+         "status": "analysed" if point.ok else "failed", "error": None if point.error is None else plain_message(point.error),
          "error_type": point.error_type, "warnings": warnings}
     if point.ok:
         a = analysis_document(point.result)
@@ -126,7 +126,7 @@ def _ctrl(c: str, v: float) -> str:
 
 def sweep_text(sweep) -> str:
     """Text table of ``flapstab sweep``: one line per point."""
-    from reports.cli import plain
+    from reports.cli import plain_message
 
     paths = [a.path for a in sweep.axes]
     controls = next((p.result.trim.controls for p in sweep.points if p.ok), ())
@@ -141,7 +141,7 @@ def sweep_text(sweep) -> str:
     for p in sweep.points:
         vals = " ".join(f"{p.parameters[k]:24.6g}" for k in paths)
         if not p.ok:
-            lines.append(f"  {vals} FAILED ({p.error_type}): {plain(p.error)}")
+            lines.append(f"  {vals} FAILED ({p.error_type}): {plain_message(p.error)}")
             continue
         r = p.result
         tr = " ".join(f"{_ctrl(c, v):>18s}" for c, v in zip(r.trim.controls, r.trim.values))
@@ -165,7 +165,7 @@ def run(args) -> int:
     import time
 
     from models.errors import ModelFileError
-    from reports.cli import EXIT_INPUT, backend_from_args, plain, stderr_is_terminal, warn
+    from reports.cli import EXIT_INPUT, backend_from_args, plain_message, stderr_is_terminal, warn
     from stability.sweep import parse_setting, run_sweep
 
     axes = [parse_setting(s, args.max_points) for s in args.settings]
@@ -217,5 +217,5 @@ def run(args) -> int:
         n_failed = len(sweep.failed)
         first = sweep.failed[0]
         print(f"flapstab: sweep: {n_failed} of {len(sweep.points)} points failed (first: point {first.index}, "
-              f"{first.error_type}: {plain(first.error)})", file=sys.stderr)
+              f"{first.error_type}: {plain_message(first.error)})", file=sys.stderr)
     return status

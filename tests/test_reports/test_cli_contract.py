@@ -164,7 +164,7 @@ def test_numpy_reprs_are_shown_as_plain_numbers(capsys, monkeypatch):
 
 
 def test_plain_keeps_other_text():
-    assert cli.plain("np.float64(1.5) and np.int32(-2), npx.float64(3) np.array([1])") == \
+    assert cli.plain_message("np.float64(1.5) and np.int32(-2), npx.float64(3) np.array([1])") == \
         "1.5 and -2, npx.float64(3) np.array([1])"
 
 
