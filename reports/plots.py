@@ -468,9 +468,24 @@ def initial_responses(A: np.ndarray, t: np.ndarray, x0s) -> list[np.ndarray]:
 
 
 def linear_range_exit(t: np.ndarray, x: np.ndarray) -> tuple[float | None, str]:
-    """First time at which the response ``x`` (4, N) leaves the range the linear model is valid in
-    (:data:`LINEAR_THETA_LIMIT`, :data:`LINEAR_VELOCITY_LIMIT`), and which limit it crosses; ``(None,
-    "")`` when it stays inside."""
+    """First time at which a linear response leaves the range the linear model is valid in.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time t+ [wingbeats].
+    x : ndarray, shape (4, N)
+        The response ``(u+, w+, q+, theta)``: nondimensional velocities, pitch rate per wingbeat,
+        theta [rad].
+
+    Returns
+    -------
+    t_exit : float or None
+        First t+ [wingbeats] beyond |theta| > :data:`LINEAR_THETA_LIMIT` [rad] or |u+|, |w+| >
+        :data:`LINEAR_VELOCITY_LIMIT`; None when the response stays inside.
+    why : str
+        The limit crossed first ("" when none).
+    """
     limits = ((3, LINEAR_THETA_LIMIT, f"|θ| > {math.degrees(LINEAR_THETA_LIMIT):g}°"),
               (0, LINEAR_VELOCITY_LIMIT, f"|u+| > {LINEAR_VELOCITY_LIMIT:g}"),
               (1, LINEAR_VELOCITY_LIMIT, f"|w+| > {LINEAR_VELOCITY_LIMIT:g}"))

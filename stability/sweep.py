@@ -84,8 +84,19 @@ class SweepAxis:
 
 
 def parameter_unit(path: str) -> str | None:
-    """The unit of the number at ``path`` in the model file (``"kg"`` for ``body.mass``, ``"deg"`` for
-    ``wings[1].kinematics.phase``), or None for a key of unknown unit."""
+    """The unit of the number at ``path`` in the model file.
+
+    Parameters
+    ----------
+    path : str
+        A sweep path such as ``body.mass`` or ``wings[1].kinematics.phase``.
+
+    Returns
+    -------
+    str or None
+        The unit as the model format states it (``"kg"``, ``"deg"``; SI and degrees throughout), or
+        None for a key of unknown unit.
+    """
     segs = parse_path(path)
     key = segs[-1][0]
     if key in ("r", "chord") and len(segs) > 1 and segs[-2][0] == "planform":
