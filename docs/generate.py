@@ -18,8 +18,9 @@ Usage (from anywhere)::
     python docs/generate.py --slow     # also the slow sections (not run by CI)
     python docs/generate.py --only NAME [--only NAME ...]
 
-A region without a section, a section without a region, or an unbalanced marker is an error (exit 2):
-nothing is written then.
+A region without a section, a section without a region, an unbalanced marker, or an ``--only`` name that
+is neither a section nor a generated file is an error (exit 2): nothing is written then. Modules whose
+name starts with an underscore (``scripts/_common.py``) are helpers, not section modules.
 """
 
 from __future__ import annotations
@@ -27,10 +28,8 @@ from __future__ import annotations
 import argparse
 import difflib
 import importlib.util
-import os
 import re
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -123,19 +122,11 @@ def markdown_files() -> list[Path]:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """Write ``text`` to ``path`` atomically (``reports.io.write_atomic``: a temporary file in the same
+    folder, then a rename)."""
+    from reports.io import write_atomic as _write
+
+    _write(path, text)
 
 
 def generate(*, slow: bool = False, only=None, files=None, log=None) -> dict[Path, tuple[str, str]]:
@@ -158,6 +149,11 @@ def generate(*, slow: bool = False, only=None, files=None, log=None) -> dict[Pat
         return run
 
     wanted = None if only is None else set(only)
+    if wanted is not None:
+        unknown = sorted(wanted - set(sections) - set(whole))
+        if unknown:
+            raise MarkerError(f"--only {', '.join(unknown)}: no such section or file (known sections: "
+                              f"{sorted(sections)}; files: {sorted(whole)})")
     skip = set() if slow else slow_names
     if wanted is not None:
         skip |= set(sections) - wanted
@@ -169,6 +165,11 @@ def generate(*, slow: bool = False, only=None, files=None, log=None) -> dict[Pat
             if name not in sections:
                 raise MarkerError(f"{path.relative_to(ROOT)}: region {name!r} has no section in docs/scripts "
                                   f"(known: {sorted(sections)})")
+    if files is None:  # every section must have a region somewhere (else its output goes nowhere)
+        used = {n for path in paths for n, *_ in regions(path.read_text(encoding="utf-8"), file=str(path))}
+        orphans = sorted(set(sections) - used)
+        if orphans:
+            raise MarkerError(f"section(s) {orphans} of docs/scripts have no region in the docs")
     out = {}
     for path in paths:
         old = path.read_text(encoding="utf-8")

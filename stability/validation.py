@@ -93,7 +93,7 @@ class CaseResult:
 
     @property
     def failed(self) -> bool:
-        """True when the case counts as a failure (exit status 1 of ``flapstab validate``)."""
+        """True when the case counts as a failure (``flapstab validate`` then exits 3, the analysis failed)."""
         return self.status == "FAIL"
 
     def as_dict(self) -> dict:
@@ -410,7 +410,7 @@ _HW_WAKE = ("the hindwing flies in the forewing's wake (001: wing-wing interacti
 
 #: known limitations of the Table 8 rows, by (case, pair, 0 thrust / 1 lift); the others are expected to pass
 _PANTALA_LIMITS = {
-    (1, "HW", 0): _HW_WAKE, (1, "HW", 1): _HW_WAKE, (2, "HW", 0): _HW_WAKE, (2, "HW", 1): _HW_WAKE,
+    (1, "HW", 1): _HW_WAKE, (2, "HW", 0): _HW_WAKE,
     (2, "FW", 0): ("escape kinematics: 001 (Fig. 14) shows the forewing's thrust set by the tilt of the "
                    "LEV-dominated resultant in the downstroke, which a translational coefficient set of a "
                    "revolving wing does not resolve"),
@@ -630,12 +630,15 @@ def _absolute(tolerance: float) -> Callable:
 # A known limitation does not meet the paper; its band is the range of one number of the case (ours /
 # paper, or the quantity the criterion reads) in which it has been measured and explained. Outside its
 # band the case fails: the number got worse, or moved for a reason nobody has looked at. Inside the
-# paper's tolerance it is reported as newly passing. The quasi-steady numbers move by less than 1% over
-# the backend's resolution (n_time 48-96, n_span 12-48, measured); the rest of each width is a margin
-# for model changes small enough to need no new explanation (docs/validation.md gives each band with
-# the value measured now).
+# paper's tolerance it is reported as newly passing. Each quasi-steady number was measured against the
+# backend's resolution around its default (n_time 160, n_span 12, breakpoint span rule): at n_time 96
+# and 320 (n_span 12) and at n_span 6 and 24 (n_time 160) every banded number stayed within 0.1% of its
+# value at the default (the range of M over the phase excepted: see its band). The rest of each width is
+# a margin for model changes small enough to need no new explanation (docs/validation.md gives each
+# band with the value measured now).
 
-_RESOLUTION = "the spread over the backend resolution (n_time 48-96, n_span 12-48) is under 1%; the rest is margin"
+_RESOLUTION = ("measured at quasi-steady n_time 96 and 320, n_span 6 and 24 against the default 160 x 12, "
+               "the number moves by under 0.1%; the rest is margin")
 BANDS: dict[str, Band] = {
     "dragonfly-Mu-knockout": Band("largest Re(lambda+) with M_u = 0, per wingbeat", 0.15, 0.20,
                                   "about +-13% of the growth rate; " + _RESOLUTION),
@@ -644,20 +647,21 @@ BANDS: dict[str, Band] = {
     "azuma1985-zero-moment-phase": Band("smallest |mean M| over the phase sweep [m g c]", 0.20, 0.26,
                                         "about +-12% of the offset; " + _RESOLUTION),
     "azuma1985-phase-dependence": Band("range of M over the phase [m g c]", 0.0, 0.01,
-                                       "zero up to round-off by construction (cycle means do not see the phase); "
-                                       "0.01 is a tenth of the criterion's 0.1"),
+                                       "near zero by construction (cycle means do not see the phase): what is left "
+                                       "comes from the time grid, a phase step that is not a whole number of the "
+                                       "backend's time samples shifting the sampled wingbeat (it changes by orders "
+                                       "of magnitude between n_time 96 and 320, far below 0.01 at each); 0.01 is "
+                                       "a tenth of the criterion's 0.1"),
     "azuma1985-zero-moment-phase-uvlm": Band("smallest |mean M| over the phase sweep [m g c]", 0.12, 0.20,
                                              "about +-25% of the offset: a 30-deg sweep of a time-resolved "
                                              "wake, which moves with the uvlm's own resolution"),
     "azuma1985-phase-dependence-uvlm": Band("range of F_z over the phase [W]", 0.12, 0.21,
                                             "about +-25% of the range, as the uvlm zero-moment case"),
-    "pantala-case1-HW-thrust": Band("ours / paper", 0.65, 0.85, "about +-13% of the ratio; " + _RESOLUTION),
     "pantala-case1-HW-lift": Band("ours / paper", 1.85, 2.30, "about +-10% of the ratio; " + _RESOLUTION),
     "pantala-case2-FW-thrust": Band("ours / paper", 0.42, 0.55, "about +-13% of the ratio; " + _RESOLUTION),
     "pantala-case2-HW-thrust": Band("ours / paper", 0.03, 0.11,
                                     "about +-60% of the ratio: a small difference of large forward and "
                                     "backward half-stroke forces, sensitive to every term"),
-    "pantala-case2-HW-lift": Band("ours / paper", 0.68, 0.88, "about +-13% of the ratio; " + _RESOLUTION),
     "pantala-escape-trend": Band("lift change, case 2 against case 1", -0.15, -0.02,
                                  "the change +-0.06 (the sign criterion passes above 0); " + _RESOLUTION),
     "han2021-force-shares": Band("largest difference of a share", 0.15, 0.20,

@@ -160,7 +160,8 @@ def test_every_region_in_the_docs_has_a_section():
 def test_check_of_a_cheap_section_passes_on_the_committed_docs():
     """``--check`` of the sections that cost nothing: the committed docs are what they generate."""
     r = subprocess.run([sys.executable, str(DOCS / "generate.py"), "--check", "--quiet", "--only", "cli-commands",
-                        "--only", "json-documents", "--only", "mode-criteria", "--only", "planform-r2"],
+                        "--only", "exit-statuses", "--only", "json-documents", "--only", "mode-criteria",
+                        "--only", "planform-r2"],
                        capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
 
@@ -169,3 +170,41 @@ def test_write_atomic_leaves_no_temporary_file(tmp_path):
     p = tmp_path / "x.md"
     gen.write_atomic(p, "text\n")
     assert p.read_text() == "text\n" and [q.name for q in tmp_path.iterdir()] == ["x.md"]
+
+
+def test_every_section_has_a_region_in_the_docs():
+    sections, _, _ = gen.collect()
+    used = {n for path in gen.markdown_files() for n, *_ in gen.regions(path.read_text(encoding="utf-8"))}
+    assert set(sections) <= used, sorted(set(sections) - used)
+
+
+def test_only_an_unknown_name_is_an_error_naming_the_known_sections():
+    r = subprocess.run([sys.executable, str(DOCS / "generate.py"), "--check", "--quiet", "--only", "no-such-section"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert r.returncode == 2 and "no-such-section" in r.stderr and "cli-commands" in r.stderr
+
+
+def _section(module: str, name: str):
+    spec = importlib.util.spec_from_file_location(f"_docs_{module}", DOCS / "scripts" / f"{module}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.SECTIONS[name]
+
+
+def test_the_command_list_names_each_command_s_own_options():
+    text = _section("formats", "cli-commands")()
+    block = {m.group(1): m.group(2) for m in re.finditer(r"(?ms)^- \*\*`flapstab (\w+)`\*\*(.*?)(?=^- \*\*|\Z)", text)}
+    assert {"analyze", "trim", "models", "sweep", "validate", "cases", "ingest"} <= set(block)
+    for opt in ("--backend", "--json", "--output", "--resolution-study"):
+        assert opt in block["analyze"], opt
+    assert "--max-points" in block["sweep"] and "--set" in block["sweep"]
+    assert "--html" in block["validate"] and "--case" in block["validate"]
+
+
+def test_the_exit_statuses_are_those_of_the_command_line():
+    from reports import cli
+
+    text = _section("formats", "exit-statuses")()
+    for k, v in vars(cli).items():
+        if k.startswith("EXIT_"):
+            assert f"| {v} |" in text, k

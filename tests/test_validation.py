@@ -79,12 +79,12 @@ def test_a_known_limitation_fails_outside_its_band_and_is_newly_passing_within_t
     assert plain.status == "FAIL"
 
 
-def test_cli_exit_1_when_a_known_limitation_leaves_its_band(monkeypatch, capsys):
+def test_cli_exit_3_when_a_known_limitation_leaves_its_band(monkeypatch, capsys):
     from stability import validation as v
 
     bad = _fake("sun-xiong-2005-Mu", (2.389, 0.1, False, "a note", 0.04))
     monkeypatch.setattr(v, "CASES", [bad])
-    assert main(["validate", "--case", bad.id]) == 1
+    assert main(["validate", "--case", bad.id]) == 3  # reports.cli.EXIT_FAILED, as every command
     out = capsys.readouterr().out
     assert "FAIL" in out and "OUTSIDE ITS BAND" in out and "band 0.55 to 0.7" in out
 
@@ -134,6 +134,29 @@ def test_cli_json_document(capsys):
     assert doc["format"] == "flapstab-validation/1"
     keys = {"id", "source", "quantity", "paper", "ours", "tolerance", "passed", "known_limitation", "note"}
     assert all(keys <= set(c) for c in doc["cases"]) and len(doc["cases"]) == 2
+
+
+def test_cli_json_maps_a_non_finite_number_to_null(monkeypatch, capsys):
+    from stability import validation as v
+
+    nan = _fake("sun-xiong-2005-Mu", (2.389, float("nan"), False, "a note", float("nan")))
+    monkeypatch.setattr(v, "CASES", [nan])
+    assert main(["validate", "--json", "--case", nan.id]) == 3
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["cases"][0]["ours"] is None and doc["cases"][0]["band"]["value"] is None
+
+
+def test_output_and_html_are_written_together(tmp_path, capsys):
+    out, page = tmp_path / "v.txt", tmp_path / "v.html"
+    assert main(["validate", "--quiet", "--case", "dragonfly-m-plus", "--output", str(out), "--html", str(page)]) == 0
+    assert "dragonfly-m-plus" in out.read_text() and "<svg" in page.read_text()
+    assert capsys.readouterr().out == ""
+
+
+def test_output_and_html_naming_the_same_file_exit_2(tmp_path, capsys):
+    f = tmp_path / "v"
+    assert main(["validate", "--case", "dragonfly-m-plus", "--output", str(f), "--html", str(f)]) == 2
+    assert not f.exists() and "--html" in capsys.readouterr().err
 
 
 def test_cli_unknown_case_exit_2(capsys):

@@ -3,26 +3,23 @@ dragonfly (each command run in process with ``--json``; about 15 s in all)."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
+import sys
 from functools import lru_cache
+from pathlib import Path
 
-NAMES = ("X_u", "X_w", "X_q", "Z_u", "Z_w", "Z_q", "M_u", "M_w", "M_q")
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # docs/scripts/_common.py
+from _common import flapstab  # noqa: E402
+
+from derivatives.estimator import NAMES  # noqa: E402
+
 HINGE_SWEEP = ["sweep", "dragonfly", "--set", "wings[0].root[0]=0:0.02:9", "--json"]
 
 
 @lru_cache(maxsize=None)
 def command(*argv) -> dict:
     """The JSON document ``flapstab ARGV`` prints (run in process)."""
-    from reports.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(list(argv))
-    if status != 0:
-        raise RuntimeError(f"flapstab {' '.join(argv)} exited {status}: {err.getvalue()}")
-    return json.loads(out.getvalue())
+    return json.loads(flapstab(*argv))
 
 
 def _z(pair, digits=4) -> str:
@@ -121,7 +118,8 @@ def phase_sweep() -> str:
     spread = float(np.max(np.abs(eig - eig[0])))
     ctrl = np.array([[v for v in p["trim"]["controls"].values()] for p in ok])
     cspread = float(np.max(np.abs(ctrl - ctrl[0])))
-    def bound(x):  # round-off differs between machines: say only that it is round-off
+    def bound(x):  # what is left is the time grid (a phase step that is not a whole number of time samples);
+        # below 1e-10 it would be round-off, whose digits differ between machines
         return "less than 1e-10" if x < 1e-10 else f"{x:.2g}"
 
     return (f"`flapstab sweep dragonfly --set 'wings[1].kinematics.phase=0:180:7'` analyses {len(d['points'])} points, "
@@ -151,6 +149,13 @@ def control_numbers() -> str:
             f"oscillatory mode: {pmodes}. `M_phibar+ = {m_phibar:+.3f}` per rad.\n")
 
 
-SECTIONS = {"analysis-baseline": baseline, "analysis-knockout-table": knockout_table,
+def sweep_max_points() -> str:
+    from stability.sweep import MAX_POINTS
+
+    return (f"A grid has at most `--max-points N` points (default {MAX_POINTS:,}); a larger one is bad input "
+            "(exit 2), refused before anything runs.\n")
+
+
+SECTIONS = {"analysis-sweep-max-points": sweep_max_points, "analysis-baseline": baseline, "analysis-knockout-table": knockout_table,
             "analysis-knockout-findings": knockout_findings, "analysis-hinge-sweep": hinge_sweep,
             "analysis-phase-sweep": phase_sweep, "analysis-control": control_numbers}

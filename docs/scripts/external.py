@@ -3,23 +3,18 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
+import sys
 import tempfile
 from functools import lru_cache
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # docs/scripts/_common.py
+from _common import flapstab  # noqa: E402
+
 
 def _run(argv) -> str:
-    from reports.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(list(argv))
-    if status != 0:
-        raise RuntimeError(f"flapstab {' '.join(argv)} exited {status}: {err.getvalue()}")
-    return out.getvalue()
+    return flapstab(*argv)
 
 
 @lru_cache(maxsize=1)
@@ -72,5 +67,21 @@ def perturbation_size() -> str:
             f"in X or Z for the dragonfly at `H = {step:g}`):\n")
 
 
-SECTIONS = {"external-agreement": agreement, "external-case-entry": case_entry,
+def _size(n: int) -> str:
+    return f"{n >> 20} MiB" if n >= 1 << 20 and n % (1 << 20) == 0 else f"{n:,} bytes"
+
+
+def limits() -> str:
+    """The limits ingest applies to what it reads (constants of derivatives.external)."""
+    from derivatives import external as x
+
+    return (f"- `{x.CASES_FILE}`: at most {_size(x.MAX_CASES_BYTES)}, {x.MAX_CASES} cases, {x.MAX_PAIRS} wing pairs and "
+            f"{x.MAX_ANGLE_SAMPLES:,} angle samples per wingbeat (flapstab writes {x.ANGLE_SAMPLES}); integers of "
+            f"more than {x._MAX_INT_DIGITS} digits are refused;\n"
+            f"- a result file: at most {_size(x.MAX_RESULT_BYTES)} and {x.MAX_RESULT_ROWS:,} data rows (a longer "
+            "history is resampled, or its early wingbeats dropped, before ingest);\n"
+            f"- the model copy `{x.MODEL_FILE}`: the limits of a model file ([model-format.md](model-format.md)).\n")
+
+
+SECTIONS = {"external-limits": limits, "external-agreement": agreement, "external-case-entry": case_entry,
             "external-perturbation-size": perturbation_size}

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-NAMES = ("X_u", "X_w", "X_q", "Z_u", "Z_w", "Z_q", "M_u", "M_w", "M_q")
+from derivatives.estimator import NAMES  # the nine derivatives, in their order
 
 
 @lru_cache(maxsize=None)

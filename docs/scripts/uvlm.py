@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-NAMES = ("X_u", "X_w", "X_q", "Z_u", "Z_w", "Z_q", "M_u", "M_w", "M_q")
+from derivatives.estimator import NAMES  # noqa: E402  (the nine derivatives, in their order)
+
 MODEL = "dragonfly"
 #: the options every run on this page adds to the backend's defaults: the numpy kernel (the same numbers
 #: with and without numba), and no convergence warnings (the page reports the change instead)

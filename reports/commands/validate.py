@@ -4,6 +4,7 @@ source papers."""
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 NAME = "validate"
@@ -71,32 +72,24 @@ def table(results) -> str:
     return "\n".join(lines + ["", "Notes"] + notes) + "\n"
 
 
-def _check_writable(path: str, flag: str) -> None:
-    """Refuse an output path that cannot be written before anything runs (a failed command writes nothing)."""
-    import os
-    from pathlib import Path
-
-    from models.errors import ModelFileError
-
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        raise ModelFileError("is a directory; expected a file to write", file=path, key=flag)
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
-        raise ModelFileError("cannot be written (its folder does not exist or is not writable)", file=path, key=flag)
+def _finite(x):
+    """``x`` with every non-finite float (NaN, infinity) replaced by None, recursively: JSON has no NaN."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    return x
 
 
 def run(args) -> int:
     from models.errors import ModelFileError
     from stability.validation import VALIDATION_FORMAT, run_validation
 
-    from ..cli import emit
+    from ..cli import EXIT_FAILED, EXIT_OK
 
-    for flag, path in (("--output", args.output), ("--html", args.html)):
-        if path:
-            _check_writable(path, flag)
-    if args.output and args.html and args.output == args.html:
-        raise ModelFileError("--output and --html name the same file", key="--html")
+    # the output paths (--output, --html) were checked by reports.cli before this runs
     progress = None
     if not args.quiet and sys.stderr.isatty():
         progress = lambda cid: print(f"flapstab validate: {cid} ...", file=sys.stderr)  # noqa: E731
@@ -108,14 +101,22 @@ def run(args) -> int:
         for w in r.warnings:
             print(f"flapstab: warning: {r.id}: {w}", file=sys.stderr)
     if args.json:
-        out = json.dumps({"format": VALIDATION_FORMAT, "summary": summary(results),
-                          "cases": [r.as_dict() for r in results]}, indent=2, allow_nan=False) + "\n"
+        out = json.dumps(_finite({"format": VALIDATION_FORMAT, "summary": summary(results),
+                                  "cases": [r.as_dict() for r in results]}), indent=2, allow_nan=False) + "\n"
     else:
         out = table(results)
+    files = {}
     if args.html:
-        from ..io import write_atomic
         from ..validation_html import validation_html
 
-        write_atomic(args.html, validation_html(results))
-    emit(out, args.output)
-    return 1 if any(r.failed for r in results) else 0
+        files[args.html] = validation_html(results)
+    if args.output:
+        files[args.output] = out
+    if files:  # written as one unit: a failure writes neither
+        from ..io import write_all_atomic
+
+        write_all_atomic(files)
+    if not args.output:
+        sys.stdout.write(out)
+    # a failed case is a failed analysis, the status every command exits with then
+    return EXIT_FAILED if any(r.failed for r in results) else EXIT_OK
