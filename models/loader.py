@@ -399,6 +399,8 @@ def _kinematic_range(key: str) -> dict:
     return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open}
 
 
+#: a pair's phase lead [deg]: one wingbeat either way is every phase (0 for the reference pair)
+PHASE_RANGE = (-360.0, 360.0)
 _FOURIER_MEAN = (-90.0, 90.0)
 _PITCH_RANGE = (0.0, 180.0)
 _DEVIATION_RANGE = (-90.0, 90.0)
@@ -410,7 +412,7 @@ def _kinematics(r: _Reader, is_first: bool, frequency: float | None):
     if not is_first and freq is not None and frequency is not None and abs(freq - frequency) > 1e-12 * frequency:
         r.fail("frequency", f"got {plain(freq)}; all pairs share the first pair's frequency {plain(frequency)} Hz")
     beta = r.number("stroke_plane_angle", "deg", required=True, **_kinematic_range("stroke_plane_angle"))
-    phase = r.number("phase", "deg", default=0.0, lo=-360.0, hi=360.0)
+    phase = r.number("phase", "deg", default=0.0, lo=PHASE_RANGE[0], hi=PHASE_RANGE[1])
     if is_first and phase not in (None, 0.0):
         r.fail("phase", f"got {plain(phase)}; the first pair is the phase reference, expected 0 deg")
     f = r.sub("fourier")

@@ -3,7 +3,8 @@
 Exit status: 0 success; 2 bad input (one message on stderr, no traceback); 3 the analysis failed;
 4 (``sweep`` only) some points of a sweep failed, the others were analysed and the document lists
 every point; 130 interrupted (Ctrl-C); 143 terminated (SIGTERM). A command that fails writes no
-output file, and every output path is checked before the analysis starts.
+output file (except ``sweep`` and ``validate``, whose document is the report of what failed), and every
+output path is checked before the analysis starts.
 
 Only the chosen command's module and what it needs are imported (``flapstab --help`` imports no
 numerical package): the sub-commands' parsers are built when they are the command given.
@@ -38,7 +39,8 @@ OUTPUT_OPTIONS = ("output", "html", "pdf", "plot")
 PROGRESS_INTERVAL = 0.5
 
 _EPILOG = ("exit status: 0 success; 2 bad input (one message naming the file, key and expected unit); "
-           "3 the analysis failed (trim did not converge, backend failed; for sweep: every point failed); "
+           "3 the analysis failed (trim did not converge, backend failed; for sweep: every point failed; "
+           "for validate: a case failed); "
            "4 sweep only: some points failed (the document lists them); 130 interrupted; 143 terminated")
 
 

@@ -128,16 +128,10 @@ def _interval(lo, hi, lo_open=False, hi_open=False) -> str:
 
 
 def _phase_range() -> str:
-    """The range the loader gives ``phase`` (a literal in models.loader._kinematics, read from its source)."""
-    import inspect
-    import re
+    """The range the loader gives ``phase`` (models.loader.PHASE_RANGE)."""
+    from models.loader import PHASE_RANGE
 
-    from models import loader
-
-    m = re.search(r'number\("phase", "deg"[^)]*lo=(-?[\d.]+), hi=(-?[\d.]+)\)', inspect.getsource(loader._kinematics))
-    if m is None:
-        raise RuntimeError("docs/scripts/formats.py: the range of 'phase' is no longer found in models.loader")
-    return _interval(float(m.group(1)), float(m.group(2)))
+    return _interval(*PHASE_RANGE)
 
 
 def model_limits() -> str:
