@@ -10,16 +10,11 @@ from derivatives.trim import TrimResult
 from stability.analysis import StabilityResult
 from stability.modes import Mode
 
-ANALYSIS_FORMAT = "flapstab-analysis/1"
-TRIM_FORMAT = "flapstab-trim/1"
+from .documents import ANALYSIS_FORMAT, TRIM_FAILURE_FORMAT, TRIM_FORMAT, complex_pair
 
 
 def _deg_or_hz(control: str, value: float) -> float:
     return float(value) if control == "frequency" else math.degrees(value)
-
-
-def _pair(z: complex) -> list:
-    return [float(z.real), float(z.imag)]
 
 
 def conventions() -> dict:
@@ -75,7 +70,7 @@ def trim_failure_document(exc, model: str, backend: str, document: str = "trim")
             eff[c] = {k: float(exc.effectiveness[i, j] * per) for i, k in enumerate("XZM")}
             eff[c]["unit"] = "N and N m per Hz" if c == "frequency" else "N and N m per deg"
     return {
-        "format": "flapstab-trim-failure/1",
+        "format": TRIM_FAILURE_FORMAT,
         "command": document,
         "model": model,
         "backend": backend,
@@ -90,11 +85,12 @@ def trim_failure_document(exc, model: str, backend: str, document: str = "trim")
     }
 
 
-def _mode_doc(m: Mode) -> dict:
+def mode_doc(m: Mode) -> dict:
+    """One mode of a document: eigenvalues per wingbeat and per second, times, eigenvector."""
     d = {
         "name": m.name,
-        "eigenvalues": [_pair(z) for z in m.eigenvalues],
-        "eigenvalues_per_s": None if m.eigenvalues_per_s is None else [_pair(z) for z in m.eigenvalues_per_s],
+        "eigenvalues": [complex_pair(z) for z in m.eigenvalues],
+        "eigenvalues_per_s": None if m.eigenvalues_per_s is None else [complex_pair(z) for z in m.eigenvalues_per_s],
         "stable": m.stable,
         "damping_ratio": m.damping_ratio,
         "natural_frequency": m.natural_frequency,
@@ -115,7 +111,7 @@ def _mode_doc(m: Mode) -> dict:
     else:
         d["eigenvector"] = None
         d["eigenvector_note"] = "theta component vanishes; see eigenvector_unit"
-    d["eigenvector_unit"] = {k: _pair(complex(v)) for k, v in zip(names, m.eigenvector)}
+    d["eigenvector_unit"] = {k: complex_pair(complex(v)) for k, v in zip(names, m.eigenvector)}
     d["eigenvector_format"] = ("eigenvector: [magnitude, phase in deg] of u+, w+, q+ relative to theta; "
                                "eigenvector_unit: [real, imaginary] of the unit-norm vector")
     d["slow_against_wingbeat"] = m.slow
@@ -187,7 +183,7 @@ def analysis_document(r: StabilityResult, warnings: list | None = None) -> dict:
         "system_matrix": np.asarray(r.A).tolist(),
         "system_matrix_dimensional": None if r.A_dimensional is None else np.asarray(r.A_dimensional).tolist(),
         "stable": r.modal.stable,
-        "modes": [_mode_doc(m) for m in r.modes],
+        "modes": [mode_doc(m) for m in r.modes],
         "criteria": r.modal.criteria,
         "eigenproblem": eigenproblem_doc(r.modal),
         "cost": r.cost,

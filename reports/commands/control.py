@@ -11,8 +11,9 @@ import argparse
 import json
 import math
 
+from ..documents import CONTROL_FORMAT, complex_pair, complex_text
+
 NAME = "control"
-CONTROL_FORMAT = "flapstab-control/1"
 _STATES = ("u+", "w+", "q+", "theta")
 
 
@@ -51,9 +52,6 @@ def add_parser(subparsers) -> None:
                    f"{DEFAULT_R_WEIGHT:g})")
 
 
-def _pair(z) -> list:
-    z = complex(z)
-    return [float(z.real), float(z.imag)]
 
 
 def _matrix(M) -> list:
@@ -68,7 +66,7 @@ def _ctrb_doc(c: dict) -> dict:
 
 def control_document(result, ca) -> dict:
     """The ``flapstab-control/1`` document."""
-    from reports.jsondoc import _mode_doc, analysis_document, document_header
+    from reports.jsondoc import mode_doc, analysis_document, document_header
     cd = ca.derivatives
     doc = {
         **document_header(result, CONTROL_FORMAT),
@@ -82,7 +80,7 @@ def control_document(result, ca) -> dict:
         "system_matrix": _matrix(ca.A),
         "B": _matrix(cd.B),
         "B_definition": "B = [[X_d+/m+], [Z_d+/m+], [M_d+/Iy+], [0]]; dx+/dt+ = A x+ + B delta, state (u+, w+, q+, theta)",
-        "open_loop_modes": [_mode_doc(m) for m in ca.open_loop_modal.modes],
+        "open_loop_modes": [mode_doc(m) for m in ca.open_loop_modal.modes],
         "controllable": ca.controllable,
         "controllability": dict(_ctrb_doc(ca.controllability),
                                 per_input={c: _ctrb_doc(v) for c, v in ca.per_input_controllability.items()}),
@@ -94,8 +92,8 @@ def control_document(result, ca) -> dict:
             "gain_layout": "delta = -K x+; rows = inputs, columns = u+, w+, q+, theta; rad per unit state",
             "riccati": _matrix(ca.lqr.S),
             "closed_loop_matrix": _matrix(ca.lqr.closed_loop),
-            "closed_loop_eigenvalues": [_pair(z) for z in ca.lqr.eigenvalues],
-            "closed_loop_modes": [_mode_doc(m) for m in ca.closed_loop_modal.modes],
+            "closed_loop_eigenvalues": [complex_pair(z) for z in ca.lqr.eigenvalues],
+            "closed_loop_modes": [mode_doc(m) for m in ca.closed_loop_modal.modes],
             "closed_loop_stable": ca.lqr.stable,
         },
         "closed_loop_stable": ca.closed_loop_stable,
@@ -111,17 +109,14 @@ def control_document(result, ca) -> dict:
             "gains": pf.gains,
             "gain_unit": "delta [rad] = -(k_u u+ + k_q q+ + k_theta theta)",
             "full_state_gain": dict(zip(("u", "w", "q", "theta"), map(float, pf.full_state.K[0]))),
-            "closed_loop_eigenvalues": [_pair(z) for m in pf.modal.modes for z in m.eigenvalues],
-            "closed_loop_modes": [_mode_doc(m) for m in pf.modal.modes],
+            "closed_loop_eigenvalues": [complex_pair(z) for m in pf.modal.modes for z in m.eigenvalues],
+            "closed_loop_modes": [mode_doc(m) for m in pf.modal.modes],
             "closed_loop_stable": pf.stable,
             "stabilizes_oscillatory_mode": pf.stabilizes_oscillatory,
         }
     return doc
 
 
-def _c(z) -> str:
-    z = complex(z)
-    return f"{z.real:+.4g}" if abs(z.imag) < 1e-14 else f"{z.real:+.4g}{z.imag:+.4g}i"
 
 
 def control_text(result, ca) -> str:
@@ -153,15 +148,15 @@ def control_text(result, ca) -> str:
               "  gain K (delta = -K x+), columns u+, w+, q+, theta:"]
     for name, row in zip(cd.controls, lq.K):
         lines.append(f"    {name:<20s} [" + " ".join(f"{x:+10.4g}" for x in row) + " ]")
-    lines.append("  open loop:   " + ", ".join(f"{m.name} {_c(m.eigenvalue)}" for m in ca.open_loop_modal.modes))
-    lines.append("  closed loop: " + ", ".join(f"{m.name} {_c(m.eigenvalue)}" for m in ca.closed_loop_modal.modes))
+    lines.append("  open loop:   " + ", ".join(f"{m.name} {complex_text(m.eigenvalue)}" for m in ca.open_loop_modal.modes))
+    lines.append("  closed loop: " + ", ".join(f"{m.name} {complex_text(m.eigenvalue)}" for m in ca.closed_loop_modal.modes))
     lines.append(f"  closed loop is {'STABLE' if lq.stable else 'UNSTABLE'} (eigenvalues per wingbeat)")
     pf = ca.pitch_feedback
     if pf is not None:
         lines += ["", f"Sun & Wang (2007) check: feed back {', '.join(pf.states)} to {pf.input} only",
                   "  gains from the single-input LQR with the other state gains set to zero: "
                   + ", ".join(f"k_{s} = {k:+.4g}" for s, k in pf.gains.items()) + " rad per unit state",
-                  "  closed loop: " + ", ".join(f"{m.name} {_c(m.eigenvalue)}" for m in pf.modal.modes),
+                  "  closed loop: " + ", ".join(f"{m.name} {complex_text(m.eigenvalue)}" for m in pf.modal.modes),
                   f"  oscillatory mode {'stabilised' if pf.stabilizes_oscillatory else 'NOT stabilised'}; closed loop "
                   f"{'stable' if pf.stable else 'UNSTABLE'}"]
     return "\n".join(lines) + "\n"

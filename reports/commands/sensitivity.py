@@ -13,8 +13,9 @@ import math
 
 from derivatives.estimator import NAMES
 
+from ..documents import SENSITIVITY_FORMAT, complex_pair, complex_text
+
 NAME = "sensitivity"
-SENSITIVITY_FORMAT = "flapstab-sensitivity/1"
 
 
 def add_parser(subparsers) -> None:
@@ -32,18 +33,15 @@ def add_parser(subparsers) -> None:
     p.add_argument("--output", metavar="FILE", help="write the report to FILE (atomically) instead of stdout")
 
 
-def _pair(z) -> list:
-    z = complex(z)
-    return [float(z.real), float(z.imag)]
 
 
 def _eig_list(modal) -> list:
-    return [_pair(l) for m in modal.modes for l in m.eigenvalues]
+    return [complex_pair(l) for m in modal.modes for l in m.eigenvalues]
 
 
 def sensitivity_document(result, sa) -> dict:
     """The ``flapstab-sensitivity/1`` document of an analysis ``result`` and its :class:`SensitivityAnalysis`."""
-    from reports.jsondoc import _mode_doc, document_header
+    from reports.jsondoc import mode_doc, document_header
 
     knock = {}
     for name, ko in sa.knockouts.items():
@@ -51,7 +49,7 @@ def sensitivity_document(result, sa) -> dict:
             "value": ko.value,
             "eigenvalues": _eig_list(ko.modal),
             "modes": ko.modal.names(),
-            "mode_eigenvalues": [_pair(m.eigenvalue) for m in ko.modal.modes],
+            "mode_eigenvalues": [complex_pair(m.eigenvalue) for m in ko.modal.modes],
             "unstable_modes": ko.unstable_modes,
             "largest_growth_rate": ko.largest_growth_rate,
             "growth_rate_change": sa.growth_rate_change[name],
@@ -60,17 +58,17 @@ def sensitivity_document(result, sa) -> dict:
     for ms in sa.modes:
         sens.append({
             "mode": ms.mode,
-            "eigenvalue": _pair(ms.eigenvalue),
+            "eigenvalue": complex_pair(ms.eigenvalue),
             "condition": ms.condition if math.isfinite(ms.condition) else None,
-            "d_lambda_d_derivative": {k: _pair(v) for k, v in ms.d_lambda.items()},
-            "relative": {k: _pair(v) for k, v in ms.relative.items()},
-            "knockout_change": {k: _pair(v) for k, v in ms.knockout_change.items()},
+            "d_lambda_d_derivative": {k: complex_pair(v) for k, v in ms.d_lambda.items()},
+            "relative": {k: complex_pair(v) for k, v in ms.relative.items()},
+            "knockout_change": {k: complex_pair(v) for k, v in ms.knockout_change.items()},
         })
     doc = {
         **document_header(result, SENSITIVITY_FORMAT),
         "derivatives": dict(sa.derivatives),
         "system_matrix": [list(map(float, row)) for row in result.A],
-        "modes": [_mode_doc(m) for m in sa.baseline.modes],
+        "modes": [mode_doc(m) for m in sa.baseline.modes],
         "largest_growth_rate": sa.largest_growth_rate,
         "knockout": knock,
         "most_destabilizing": sa.most_destabilizing,
@@ -110,7 +108,7 @@ def sensitivity_document(result, sa) -> dict:
             "approximate_factors": {
                 "heave_root": sym.heave_root,
                 "cubic": sym.cubic,
-                "roots": [{"factor": r["factor"], "approximate": _pair(r["approximate"]), "exact": _pair(r["exact"]),
+                "roots": [{"factor": r["factor"], "approximate": complex_pair(r["approximate"]), "exact": complex_pair(r["exact"]),
                            "error": r["error"], "relative_error": r["relative_error"]} for r in sym.approximate_roots],
                 "max_relative_error": sym.max_relative_root_error,
                 "coupling": sym.coupling,
@@ -119,9 +117,6 @@ def sensitivity_document(result, sa) -> dict:
     return doc
 
 
-def _c(z) -> str:
-    z = complex(z)
-    return f"{z.real:+.4g}" if z.imag == 0 else f"{z.real:+.4g}{z.imag:+.4g}i"
 
 
 def sensitivity_text(result, sa) -> str:
@@ -133,7 +128,7 @@ def sensitivity_text(result, sa) -> str:
     lines += ["", f"m+ = {ref.m_plus:.5g}, Iy+ = {ref.Iy_plus:.5g}, g+ = {ref.g_plus:.5g}; eigenvalues per wingbeat",
               "", f"Baseline modes (largest growth rate {sa.largest_growth_rate:+.5g} per wingbeat)"]
     for m in sa.baseline.modes:
-        lines.append(f"  {m.name:<26s} {_c(m.eigenvalue)}")
+        lines.append(f"  {m.name:<26s} {complex_text(m.eigenvalue)}")
     lines += ["", "Knock-out: each derivative set to zero (004's argument made mechanical)",
               f"  {'deriv':<6s} {'value':>10s} {'max Re':>10s} {'change':>10s} {'unstable':>8s}  modes"]
     for k, ko in sa.knockouts.items():
@@ -174,7 +169,7 @@ def sensitivity_text(result, sa) -> str:
                   "    cubic: lambda^3 + (" + ") lambda^2 + (".join(sym.cubic["coefficients"][1:3]) + ") lambda + ("
                   + sym.cubic["coefficients"][3] + ")"]
         for r in sym.approximate_roots:
-            lines.append(f"    {r['factor']:<6s} approx {_c(r['approximate']):>20s}  exact {_c(r['exact']):>20s}  "
+            lines.append(f"    {r['factor']:<6s} approx {complex_text(r['approximate']):>20s}  exact {complex_text(r['exact']):>20s}  "
                          f"error {r['error']:.3g} ({r['relative_error']:.1%})")
         cp = sym.coupling
         lines.append("    neglected couplings: " + ", ".join(f"{k} = {v:+.4g}" for k, v in cp.items() if k != "note"))

@@ -11,8 +11,9 @@ import json
 import math
 import sys
 
+from ..documents import SWEEP_FORMAT, complex_pair
+
 NAME = "sweep"
-SWEEP_FORMAT = "flapstab-sweep/1"
 #: most worker processes a sweep starts (far beyond the cores of one machine; a Dask cluster takes its own)
 MAX_WORKERS = 256
 
@@ -51,11 +52,6 @@ def add_parser(subparsers) -> None:
                    "is allocated or run); raise it deliberately for a larger sweep")
 
 
-def _pair(z) -> list | None:
-    z = complex(z)
-    if not (math.isfinite(z.real) and math.isfinite(z.imag)):
-        return None
-    return [float(z.real), float(z.imag)]
 
 
 def point_document(point) -> dict:
@@ -74,7 +70,7 @@ def point_document(point) -> dict:
     if point.ok:
         a = analysis_document(point.result)
         d.update({"trim": a["trim"], "reference": a["reference"], "stable": a["stable"],
-                  "eigenvalues": [_pair(z) for z in point.result.modal.eigenvalues],
+                  "eigenvalues": [complex_pair(z) for z in point.result.modal.eigenvalues],
                   "modes": a["modes"], "derivatives": a["derivatives"]["nondimensional"],
                   "system_matrix": a["system_matrix"]})
     else:
@@ -95,7 +91,7 @@ def sweep_document(sweep) -> dict:
     for li, line in enumerate(lines):
         B = line["branches"]
         locus.append({"fixed": line["fixed"], "parameter": line["parameter"], "values": line["values"],
-                      "branches": [[_pair(z) for z in B[:, k]] for k in range(B.shape[1])],
+                      "branches": [[complex_pair(z) for z in B[:, k]] for k in range(B.shape[1])],
                       "branch_modes": branch_names(sweep.points[li * n:(li + 1) * n], B)})
     n_ok = sum(p.ok for p in sweep.points)
     return {
