@@ -273,8 +273,8 @@ def _resolution_study(flyer, backend, scales, step, base, D, run):
     factor = 1.0 / (2.0**order - 1.0) if order else 1.0
     halving = {f"{r}_{c}": float(change[i, j]) for i, r in enumerate(ROWS) for j, c in enumerate(COLS)}
     study = {k: v * factor for k, v in halving.items()}
-    fine_opts = backend.options() if hasattr(backend, "options") else {}
-    coarse_opts = coarse.options() if hasattr(coarse, "options") else {}
+    fine_opts = backend.options()
+    coarse_opts = coarse.options()
     halved = [f"{k} {fine_opts[k]} -> {v}" for k, v in coarse_opts.items()
               if k in fine_opts and fine_opts[k] != v and k != "diagnostics"]
     how = (f"change when the backend resolution is halved ({', '.join(halved) or 'coarser copy'}, same trimmed "

@@ -137,7 +137,7 @@ def analyze(model: str | Path | Flyer | DerivativeTable, backend: Backend | str 
         cost["resolution_study"] = {k: der.resolution[k] for k in ("wall_s", "backend_evaluations")}
     cost["total"] = {"wall_s": sum(c["wall_s"] for c in cost.values()),
                      "backend_evaluations": sum(c["backend_evaluations"] for c in cost.values())}
-    opts = be.options() if hasattr(be, "options") else {}
+    opts = be.options()
     return StabilityResult(flyer.name, flyer.source, be.name, tr.flyer, scales, tr, der, A, A_dim, modal, cost, opts)
 
 

@@ -133,6 +133,9 @@ class Backend(Protocol):
     def histories(self, flyer: Flyer, state: FlightState = HOVER) -> WingbeatHistory:
         """Time histories over one wingbeat per wing pair."""
 
+    def options(self) -> dict:
+        """The options the backend was made with, for reports and documents (JSON-ready values)."""
+
 
 def check_count(option: str, value, minimum: int, maximum: int, *, limit: str = "", allow_large: bool = False) -> int:
     """A backend's integer size option, checked: an integer in ``[minimum, maximum]``.
@@ -195,6 +198,17 @@ class BaseBackend:
     resolution_study_by_default = False
     #: order of convergence with the resolution, if known (None: the check reports the raw change)
     resolution_order: float | None = None
+
+    def options(self) -> dict:
+        """The constructor options this backend was made with: every parameter of ``__init__`` read back
+        from the attribute of the same name, so that no option is left out of the documents (a
+        hand-kept list drifts). A subclass that stores an option under another name, or adds run
+        summaries, extends the dict."""
+        import inspect
+
+        params = inspect.signature(type(self).__init__).parameters
+        return {k: getattr(self, k) for k, p in params.items()
+                if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and hasattr(self, k)}
 
     def __init__(self):
         self.evaluations = 0

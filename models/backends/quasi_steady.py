@@ -448,12 +448,6 @@ class QuasiSteadyBackend(BaseBackend):
         be._v_guess = None if self._v_guess is None else self._v_guess.copy()
         return be
 
-    def options(self) -> dict:
-        """Constructor options, for reports."""
-        return {"n_time": self.n_time, "n_span": self.n_span, "translational": self.translational,
-                "rotational": self.rotational, "added_mass": self.added_mass, "induced": self.induced,
-                "rotational_rate": self.rotational_rate, "inflow": self.inflow, "span_rule": self.span_rule}
-
     def _geometry(self, flyer: Flyer) -> _Geometry:
         # flyers are frozen and hashable by identity of their content; cache the last geometry so a
         # batch of perturbed states after a trim does not rebuild it

@@ -547,23 +547,13 @@ class UVLMBackend(BaseBackend):
         if all(half[k] == opts[k] for k in half):
             return None
         opts.update(half)
-        return UVLMBackend(**opts, cache_size=self._cache_size, allow_large=self.allow_large)
+        return UVLMBackend(**opts)  # options() holds every constructor option, cache size and limits included
 
     def options(self) -> dict:
-        """Constructor options, plus a summary of the runs so far (for the JSON document)."""
-        opts = {
-            "n_chord": self.n_chord, "n_span": self.n_span, "steps_per_cycle": self.steps_per_cycle,
-            "cycles": self.cycles, "wake": self.wake, "free_wake_cycles": self.free_wake_cycles,
-            "wake_cycles": self.wake_cycles, "wake_coarsening": self.wake_coarsening,
-            "coarsening_cycles": self.coarsening_cycles, "core_growth": self.core_growth, "squire": self.squire,
-            "initial_core": self.initial_core, "bound_core": self.bound_core,
-            "wake_bound_core": self.wake_bound_core, "interference_core": self.interference_core,
-            "kinematic_viscosity": self.kinematic_viscosity,
-            "le_suction": self.le_suction, "suction_efficiency": self.suction_efficiency, "loads": self.loads,
-            "tolerance": self.tolerance, "on_unconverged": self.on_unconverged,
-            "average_cycles": self.average_cycles, "symmetry": self.symmetry, "threads": self.threads,
-            "kernel": self._kernel, "rotation_wake": self.rotation_wake,
-        }
+        """Constructor options (:meth:`BaseBackend.options`; the kernel chosen and the cache size are
+        stored as ``_kernel`` and ``_cache_size``), plus a summary of the runs so far (for the JSON
+        document)."""
+        opts = {**super().options(), "kernel": self._kernel, "cache_size": self._cache_size}
         if self.runs:
             worst = max(self.runs, key=lambda d: d.worst)
             opts["diagnostics"] = {

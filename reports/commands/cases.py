@@ -87,7 +87,7 @@ def run(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         tr = trim(flyer, trim_backend)
-        opts = trim_backend.options() if hasattr(trim_backend, "options") else {}
+        opts = trim_backend.options()
         doc = cases_document(tr, model=args.model, trim_backend=trim_backend.name, backend_options=opts,
                              step=args.step)
         files = fill_case_files(doc, tr.flyer, fill, args.cycles) if fill is not None else {}

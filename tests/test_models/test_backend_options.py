@@ -108,3 +108,23 @@ def test_pair_without_thrust_has_no_inflow(dragonfly_flyer):
     loads = be.evaluate(dragonfly_flyer, [HOVER])
     assert abs(loads.Z[0]) < 1e-9 * dragonfly_flyer.weight  # nothing carries the weight
     assert np.all(be._v_guess == 0.0)
+
+
+def test_options_name_every_constructor_parameter_and_rebuild_the_backend():
+    # the documents report options(); a hand-kept list had left out induced_tolerance and
+    # induced_max_iterations. Every constructor parameter must be there, and the options must
+    # rebuild an equal backend (the resolution check builds its coarse copy from them)
+    import inspect
+
+    from models.backends.quasi_steady import QuasiSteadyBackend
+    from models.backends.uvlm import UVLMBackend
+
+    for cls, kw in ((QuasiSteadyBackend, {"n_time": 96, "induced_tolerance": 1e-10}), (UVLMBackend, {"n_chord": 2, "cache_size": 8})):
+        be = cls(**kw)
+        params = [k for k in inspect.signature(cls.__init__).parameters if k != "self"]
+        opts = {k: v for k, v in be.options().items() if k != "diagnostics"}
+        assert set(params) <= set(opts), set(params) - set(opts)
+        assert all(opts[k] == v for k, v in kw.items())
+        assert cls(**{k: opts[k] for k in params}).options() == be.options()
+    coarse = UVLMBackend(n_chord=4, n_span=8, steps_per_cycle=32).coarser().options()
+    assert (coarse["n_chord"], coarse["n_span"], coarse["steps_per_cycle"]) == (2, 4, 16)
