@@ -166,15 +166,33 @@ def perturbation_states(scales: ReferenceScales, step: float, base: FlightState 
 
 def derivatives_from_loads(loads: np.ndarray, scales: ReferenceScales, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dimensional derivatives at step and half step from the (13, 3) loads of :func:`perturbation_states`."""
-    out = []
-    for k, h in enumerate((step, 0.5 * step)):
-        block = loads[1 + 6 * k: 7 + 6 * k]
-        D = np.empty((3, 3))
-        for j, col in enumerate(COLS):
-            dim = h * (scales.U_ref if col != "q" else 1.0 / scales.t_ref)
-            D[:, j] = (block[2 * j] - block[2 * j + 1]) / (2 * dim)
-        out.append(D)
+    out = [central_differences(loads[1 + 6 * k: 7 + 6 * k], scales, h) for k, h in enumerate((step, 0.5 * step))]
     return out[0], out[1], _relative_change(out[0], out[1])
+
+
+def central_differences(block: np.ndarray, scales: ReferenceScales, step: float) -> np.ndarray:
+    """Dimensional derivatives, rows X, Z, M and columns u, w, q, from the loads of six perturbed states.
+
+    Parameters
+    ----------
+    block : ndarray, shape (6, 3)
+        Loads ``(X, Z, M)`` [N, N, N m] at ``+u, -u, +w, -w, +q, -q`` (the order of
+        :func:`perturbation_states`).
+    scales : ReferenceScales
+        ``U_ref`` [m/s] and ``t_ref`` [s] turn the nondimensional step into u, w [m/s] and q [rad/s].
+    step : float
+        Nondimensional step in u+, w+, q+.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        dX/du, dX/dw, dX/dq, ... [N s/m, N s/rad; N m s/m, N m s/rad].
+    """
+    D = np.empty((3, 3))
+    for j, col in enumerate(COLS):
+        dim = step * (scales.U_ref if col != "q" else 1.0 / scales.t_ref)
+        D[:, j] = (block[2 * j] - block[2 * j + 1]) / (2 * dim)
+    return D
 
 
 def estimate_derivatives(flyer: Flyer, backend: Backend | str = "quasi-steady", *, step: float = DEFAULT_STEP,
@@ -264,11 +282,7 @@ def _resolution_study(flyer, backend, scales, step, base, D, run):
     n0 = getattr(coarse, "evaluations", 0)
     states = perturbation_states(scales, step, base)[1:7]
     loads = coarse.evaluate(flyer, states).longitudinal()
-    Dc = np.empty((3, 3))
-    for j, col in enumerate(COLS):
-        dim = step * (scales.U_ref if col != "q" else 1.0 / scales.t_ref)
-        Dc[:, j] = (loads[2 * j] - loads[2 * j + 1]) / (2 * dim)
-    change = _relative_change(D, Dc)
+    change = _relative_change(D, central_differences(loads, scales, step))
     order = getattr(backend, "resolution_order", None)
     factor = 1.0 / (2.0**order - 1.0) if order else 1.0
     halving = {f"{r}_{c}": float(change[i, j]) for i, r in enumerate(ROWS) for j, c in enumerate(COLS)}
