@@ -59,7 +59,7 @@ class Derivatives:
     Attributes
     ----------
     nondimensional : dict
-        ``X_u ... M_q`` nondimensional (docs/conventions.md).
+        ``X_u ... M_q`` nondimensional (docs/axes-and-scales.md).
     dimensional : dict or None
         The same in SI (``X_u`` [N s m^-1], ``X_q`` [N s], ``M_u`` [N s], ``M_q`` [N m s]); None for a
         derivative table given without dimensional scales.

@@ -195,7 +195,7 @@ def sample_angles(flyer: Flyer, n: int = ANGLE_SAMPLES) -> tuple[np.ndarray, dic
     t : ndarray, shape (n,)
         Time from the first pair's downstroke start, ``0 .. T (1 - 1/n)`` [s].
     angles : dict of str -> ndarray (P, n)
-        ``positional``, ``pitch``, ``deviation`` [rad] (docs/conventions.md; each pair leads by its phase).
+        ``positional``, ``pitch``, ``deviation`` [rad] (docs/axes-and-scales.md; each pair leads by its phase).
     """
     t = np.arange(n) / (n * flyer.frequency)
     return t, angles_at(flyer, t)

@@ -1,4 +1,4 @@
-"""Reference scales of the nondimensional longitudinal equations (004, eqs. 2-3; docs/conventions.md).
+"""Reference scales of the nondimensional longitudinal equations (004, eqs. 2-3; docs/axes-and-scales.md).
 
 ``c`` is the mean chord of the first pair, ``U = 2 Phi n r2`` of the first pair, ``t_w = 1/n`` and
 ``S_t`` the area of all wings.
@@ -80,7 +80,7 @@ class ReferenceScales:
         return self.gravity * self.t_ref / self.U_ref
 
     def derivative_scale(self, row: str, col: str) -> float:
-        """Divide a dimensional derivative by this to make it nondimensional (docs/conventions.md).
+        """Divide a dimensional derivative by this to make it nondimensional (docs/axes-and-scales.md).
 
         ``X_u+ = X_u/(rho U S_t/2)``, ``X_q+ = X_q/(rho U^2 S_t t_w/2)``, ``M_u+ = M_u/(rho U S_t c/2)``,
         ``M_q+ = M_q/(rho U^2 S_t c t_w/2)``.

@@ -113,7 +113,7 @@ class Flyer:
         Label and provenance text (shown in reports).
     body : Body
     wings : tuple of WingPair
-        The first pair sets the reference scales (docs/conventions.md).
+        The first pair sets the reference scales (docs/axes-and-scales.md).
     frequency : float
         Wingbeat frequency ``n`` [Hz].
     environment : Environment

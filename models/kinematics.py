@@ -1,6 +1,6 @@
 """Wing-pair kinematics: positional (sweep), pitch and deviation angles over one wingbeat.
 
-Internal convention (docs/conventions.md): the cycle fraction ``tau = n t`` (+ the pair's phase lead
+Internal convention (docs/axes-and-scales.md): the cycle fraction ``tau = n t`` (+ the pair's phase lead
 ``phase/2pi``); parametric kinematics start the downstroke at ``tau = 0``. ``phi`` is the span's angle
 in the stroke plane from the lateral direction, positive forward; the pitch angle is the chord angle
 from the forward stroke tangent towards the stroke plane's upper normal, 0 to pi (000, eq. 2), so the

@@ -280,7 +280,7 @@ def derivatives_section(result: StabilityResult) -> Section:
             rows.append((k, f"{d.nondimensional[k]:.5g}", "-" if dim is None else f"{dim:.5g}",
                          _DIM_UNITS[r][c] if dim is not None else "-", "-" if ss is None else f"{ss:.2e}",
                          "> 1 %" if ss is not None and ss > STEP_STUDY_WARNING else ("ok" if ss is not None else "-")))
-    note = ("Nondimensional as 004 eq. 2 (docs/conventions.md): X_u+ = X_u/(ρ U S_t/2), X_q+ = X_q/(ρ U² S_t t_w/2), "
+    note = ("Nondimensional as 004 eq. 2 (docs/axes-and-scales.md): X_u+ = X_u/(ρ U S_t/2), X_q+ = X_q/(ρ U² S_t t_w/2), "
             "M_u+ = M_u/(ρ U S_t c/2), M_q+ = M_q/(ρ U² S_t c t_w/2). ")
     if d.step is not None:
         note += (f"Central differences with nondimensional step {d.step:g}; step study: relative change of each "

@@ -9,7 +9,7 @@ initial-condition responses by python-control) and cycle means of the backend's 
 
 Style: one rc set (:data:`STYLE`), the Okabe-Ito colour-blind palette, and every series has its own
 line style and marker as well as its colour, so that the figures read in black and white.
-Nondimensional quantities follow 004 (eqs. 2-3, docs/conventions.md): ``u+ = u/U``, ``q+ = q t_w``,
+Nondimensional quantities follow 004 (eqs. 2-3, docs/axes-and-scales.md): ``u+ = u/U``, ``q+ = q t_w``,
 ``t+ = t/t_w`` (wingbeats), eigenvalues per wingbeat (``lambda [1/s] = lambda+ n``).
 """
 
@@ -218,7 +218,7 @@ def _fmt_eig(z: complex, pair: bool) -> str:
 # ---------------------------------------------------------------------------- wingbeat plots
 
 def _downstroke_shading(ax, h, period):
-    """Grey bands where the first pair's positional angle increases (its downstroke; docs/conventions.md)."""
+    """Grey bands where the first pair's positional angle increases (its downstroke; docs/axes-and-scales.md)."""
     phi = np.asarray(h.angles["positional"][0])
     t, p = _closed(h.t, phi, period)
     down = np.diff(p) > 0

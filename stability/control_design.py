@@ -7,7 +7,7 @@ alpha_1, an equal change of the down- and upstroke angles of attack) and ``aoa_d
 alpha_2, a differential change), the control vocabulary of :meth:`models.flyer.Flyer.with_control`.
 
 Nondimensional control derivatives are taken at the trimmed flyer, forces over ``rho U^2 S_t/2``
-and moments over ``rho U^2 S_t c/2``, per rad (docs/conventions.md); the input matrix follows 004, eq. 3
+and moments over ``rho U^2 S_t c/2``, per rad (docs/axes-and-scales.md); the input matrix follows 004, eq. 3
 row by row:
 
     B = [[X_d+/m+], [Z_d+/m+], [M_d+/I_y+], [0]]        (state u+, w+, q+, theta; inputs in rad)

@@ -1,4 +1,4 @@
-"""Eigen-analysis of the system matrix and the names of the natural modes (docs/conventions.md).
+"""Eigen-analysis of the system matrix and the names of the natural modes (docs/axes-and-scales.md).
 
 The analysis returns data (:class:`ModalAnalysis`); ``reports`` renders it. python-control's
 ``damp()`` is not used: it reports damping 1 for unstable real poles.

@@ -13,7 +13,7 @@ mechanical:
   theory, e.g. Wilkinson 1965, ch. 2);
 - the symbolic analysis of :mod:`stability.symbolic`.
 
-Everything is nondimensional: eigenvalues per wingbeat, derivatives as in docs/conventions.md.
+Everything is nondimensional: eigenvalues per wingbeat, derivatives as in docs/axes-and-scales.md.
 """
 
 from __future__ import annotations
@@ -286,7 +286,7 @@ def sensitivity_analysis(derivatives: dict | Derivatives, m_plus: float, Iy_plus
     Parameters
     ----------
     derivatives : dict or Derivatives
-        Nondimensional derivatives (docs/conventions.md).
+        Nondimensional derivatives (docs/axes-and-scales.md).
     m_plus, Iy_plus, g_plus : float
         ``m+``, ``I_y+``, ``g+`` (004, eq. 3).
     frequency : float, optional

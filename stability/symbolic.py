@@ -55,7 +55,7 @@ def _symbols():
 
 def symbol_names() -> dict:
     """Meaning of the symbols used in the expressions."""
-    out = {k: f"{k}+ (nondimensional derivative, docs/conventions.md)" for k in NAMES}
+    out = {k: f"{k}+ (nondimensional derivative, docs/axes-and-scales.md)" for k in NAMES}
     out.update({"m_plus": "m+", "Iy_plus": "Iy+", "g_plus": "g+", LAMBDA: "eigenvalue, per wingbeat"})
     return out
 

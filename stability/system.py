@@ -18,7 +18,7 @@ def system_matrix(d: dict, m_plus: float, Iy_plus: float, g_plus: float) -> np.n
     d : dict
         Nondimensional derivatives ``X_u ... M_q``.
     m_plus, Iy_plus, g_plus : float
-        ``m+``, ``I_y+``, ``g+`` (docs/conventions.md).
+        ``m+``, ``I_y+``, ``g+`` (docs/axes-and-scales.md).
     """
     return np.array([
         [d["X_u"] / m_plus, d["X_w"] / m_plus, d["X_q"] / m_plus, -g_plus],

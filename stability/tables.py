@@ -1,7 +1,7 @@
 """Derivative tables (TOML, ``format = "flapstab-derivatives/1"``): published or external derivatives.
 
 A table carries the nine nondimensional derivatives and ``m+``, ``I_y+``, ``g+`` so that it runs the
-same modal analysis as a model file (docs/interfaces.md).
+same modal analysis as a model file (docs/commands-and-documents.md).
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ def table_from_dict(data: dict, *, file: str = "<table>") -> DerivativeTable:
     d = top.sub("derivatives", required=True)
     values = None
     if d is not None:
-        values = {k: d.number(k, "nondimensional (docs/conventions.md)", required=True) for k in NAMES}
+        values = {k: d.number(k, "nondimensional (docs/axes-and-scales.md)", required=True) for k in NAMES}
         d.finish()
     top.finish()
     problems.raise_any()

@@ -345,7 +345,7 @@ def _azuma_histories(ctx):
 
 
 def _downstroke(history, pair: int) -> np.ndarray:
-    # docs/conventions.md: the downstroke is the half-cycle with the positional angle increasing
+    # docs/axes-and-scales.md: the downstroke is the half-cycle with the positional angle increasing
     return np.gradient(np.unwrap(history.angles["positional"][pair])) > 0
 
 
@@ -564,7 +564,7 @@ def _han_shares(ctx):
 
 # -- Sun & Xiong 2005: hovering bumblebee (CFD derivatives; not a seed paper) -----------------------------
 
-#: Sun & Xiong (2005) J. exp. Biol. 208:447, Table 1 (nondimensional, w.r.t. u+, w+, q+; docs/conventions.md)
+#: Sun & Xiong (2005) J. exp. Biol. 208:447, Table 1 (nondimensional, w.r.t. u+, w+, q+; docs/axes-and-scales.md)
 SUN_XIONG_2005 = {"X_u": -0.785, "Z_u": -0.031, "M_u": 2.389, "X_w": 0.050, "Z_w": -1.033, "M_w": -0.190,
                   "X_q": -0.090, "Z_q": -0.031, "M_q": -0.883}
 #: QS blade element with momentum inflow against Navier-Stokes for Z_w, which momentum inflow and the lift

@@ -11,6 +11,8 @@ import sys
 import tomllib
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 TOP_LEVEL = sorted({p.split(".")[0] for p in
                     tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]})
@@ -24,6 +26,11 @@ def test_no_test_folder_is_named_like_a_package():
 def test_packages_import_from_the_project_with_tests_first_on_the_path(tmp_path):
     # the interpreter starts in an empty folder, so only tests/ and site-packages (the install) are
     # on the path, as for the `pytest` script of a virtual environment
+    installed = subprocess.run([sys.executable, "-c", "import importlib.util, sys; "
+                                "sys.exit(any(importlib.util.find_spec(n) is None for n in sys.argv[1:]))", *TOP_LEVEL],
+                               cwd=tmp_path, capture_output=True)
+    if installed.returncode != 0:  # the case is that of an installed project; without one it cannot arise
+        pytest.skip("the project is not installed in this interpreter (pip install -e .)")
     code = ("import sys; sys.path.insert(0, sys.argv[1]); import importlib; "
             "[print(importlib.import_module(n).__file__) for n in sys.argv[2:]]")
     proc = subprocess.run([sys.executable, "-c", code, str(ROOT / "tests"), *TOP_LEVEL], cwd=tmp_path,

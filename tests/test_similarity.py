@@ -1,7 +1,7 @@
 """Dynamic similarity of the whole pipeline (trim, derivatives, modes): the quasi-steady model has no
 Reynolds-number dependence, so scaling lengths by k, time by 1/s, mass by k^3, inertia by k^5 and
 gravity by k s^2 leaves m+, Iy+, g+, every nondimensional derivative and every eigenvalue per wingbeat
-unchanged. A property test in the units of the flyer (docs/conventions.md, 004 eqs. 2-3)."""
+unchanged. A property test in the units of the flyer (docs/axes-and-scales.md, 004 eqs. 2-3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""docs/interfaces.md, docs/conventions.md and docs/model-format.md: the command list (from the
+"""docs/commands-and-documents.md, docs/axes-and-scales.md and docs/model-format.md: the command list (from the
 command line's parser), the JSON documents (from reports/schemas), the mode criteria (from
 stability.modes) and the planforms' r2 (from models.planform). Under a second."""
 

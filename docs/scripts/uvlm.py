@@ -265,7 +265,7 @@ def dragonfly_section() -> str:
         lines.append(f"| {name} | {_signed(L[0] / W)} | {_signed(L[1] / W)} | {_signed(L[2] / (W * c))} |")
     lines += [
         "",
-        "Nondimensional derivatives ([conventions](conventions.md)) at that one state:",
+        "Nondimensional derivatives ([conventions](axes-and-scales.md)) at that one state:",
         "",
         "| | " + " | ".join(NAMES) + " |", "|---|" + "---|" * len(NAMES),
         "| quasi-steady | " + " | ".join(f"{d_qs[k]:.3f}" for k in NAMES) + " |",

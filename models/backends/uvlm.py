@@ -40,7 +40,7 @@ solved; the left wings are their mirror images in the x-z plane with opposite ci
 flow is exactly mirror-symmetric with half the unknowns and no side force. The full two-sided
 model is used otherwise (``symmetry="full"`` forces it).
 
-Kinematics follow :mod:`models.backends.quasi_steady` (docs/conventions.md): span direction ``e_r``,
+Kinematics follow :mod:`models.backends.quasi_steady` (docs/axes-and-scales.md): span direction ``e_r``,
 chord direction ``e_le`` (towards the leading edge) and wing normal ``n = e_r x e_le`` from the
 stroke-plane angle and the positional, deviation and pitch angles; pitch axis at half chord through
 the hinge ``root``; left wing mirrored.
@@ -160,7 +160,7 @@ def wing_frames(flyer: Flyer, t: np.ndarray) -> dict:
     ``positional``, ``pitch``, ``deviation`` [rad].
 
     The sweep turns about the stroke plane's upper normal ``n_p``, the deviation about ``-e_phi`` and
-    the pitch about ``e_r`` (docs/conventions.md), so ``omega = phi' n_p - dev' e_phi + pitch' e_r``.
+    the pitch about ``e_r`` (docs/axes-and-scales.md), so ``omega = phi' n_p - dev' e_phi + pitch' e_r``.
     """
     t = np.asarray(t, dtype=float)
     n = flyer.frequency

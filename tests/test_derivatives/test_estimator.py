@@ -46,7 +46,7 @@ def test_linear_backend_coefficients_to_round_off(bee):
     assert be.evaluations <= 13  # base + six perturbed + six for the step study
     got = d.matrix("dimensional")
     assert np.allclose(got, K, rtol=ROUND_OFF, atol=0)
-    # nondimensional by docs/conventions.md, computed here by hand
+    # nondimensional by docs/axes-and-scales.md, computed here by hand
     s = ReferenceScales.from_flyer(bee)
     rho, U, S, c, tw = s.air_density, s.U_ref, s.S_ref, s.c_ref, s.t_ref
     assert np.isclose(d.nondimensional["X_u"], K[0, 0] / (rho * U * S / 2), rtol=ROUND_OFF)

@@ -1,4 +1,4 @@
-"""One or more known wing poses per converted source (docs/conventions.md: 'a test checks one known wing
+"""One or more known wing poses per converted source (docs/axes-and-scales.md: 'a test checks one known wing
 pose per converted source'). The expected angles in tests/data/poses/poses.toml were computed by hand
 from each paper's own formula or table and converted to flapstab's convention (see its README)."""
 

@@ -123,7 +123,7 @@ def test_grid_matches_direct_sum_and_kernels_agree():
 @pytest.mark.parametrize("name", ["dragonfly", "hawkmoth"])
 def test_wing_frames_follow_quasi_steady_conventions(name):
     """Same e_r, e_le, normal, flapping rate (omega x e_r) and chord rate about the span as the
-    quasi-steady backend's geometry (docs/conventions.md)."""
+    quasi-steady backend's geometry (docs/axes-and-scales.md)."""
     from models.backends.quasi_steady import _Geometry
 
     fl = load_model(name)

@@ -18,7 +18,6 @@ from collections import Counter
 from html.parser import HTMLParser
 
 import numpy as np
-import pypdf
 import pytest
 
 from derivatives.estimator import NAMES, Derivatives
@@ -197,6 +196,8 @@ def test_no_progress_when_stderr_is_not_a_terminal(dragonfly):
 
 def test_pdf_pages_text_and_vectors(dragonfly):
     r = dragonfly["result"]
+    import pypdf  # the test extra's PDF reader; only the PDF tests need it
+
     reader = pypdf.PdfReader(str(dragonfly["pdf"]))
     n = len(reader.pages)
     assert n >= 3
@@ -250,6 +251,8 @@ def test_derivative_table_report_sections_and_progress(tmp_path, monkeypatch, ta
     pdf = tmp_path / "t.pdf"
     assert main(["report", str(table), "--pdf", str(pdf), "--quiet"]) == 0
     assert tty2.getvalue() == ""
+    import pypdf
+
     text = "\n".join(p.extract_text() for p in pypdf.PdfReader(str(pdf)).pages)
     assert "Eigenvalue map" in text and "Wingbeat time histories" not in text and "report test table" in text
 
@@ -355,7 +358,7 @@ def test_eigenvalue_map_plots_the_roots_with_mode_names(known):
     assert {"unstable oscillatory", "stable fast subsidence", "stable slow subsidence"} <= labels
     ax = fig.axes[0]
     assert "[1/wingbeat]" in ax.get_xlabel() and "[rad/wingbeat]" in ax.get_ylabel()
-    # the second scales are per second: lambda [1/s] = lambda+ n (docs/conventions.md), n = 36 Hz
+    # the second scales are per second: lambda [1/s] = lambda+ n (docs/axes-and-scales.md), n = 36 Hz
     fig.canvas.draw()
     top, right = sorted(ax.child_axes, key=lambda a: a.get_xlabel() == "")
     assert "[1/s]" in top.get_xlabel() and "[rad/s]" in right.get_ylabel()
