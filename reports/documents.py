@@ -35,6 +35,22 @@ def complex_pair(z) -> list | None:
     return [float(z.real), float(z.imag)]
 
 
+def finite_or_none(x) -> float | None:
+    """``x`` as a float, or None where it is missing or not finite (JSON has no NaN or infinity)."""
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def json_ready(x):
+    """``x`` with every non-finite float replaced by None, recursively through dicts, lists and tuples."""
+    if isinstance(x, float):
+        return finite_or_none(x)
+    if isinstance(x, dict):
+        return {k: json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_ready(v) for v in x]
+    return x
+
+
 def is_real(z) -> bool:
     """Whether ``z`` is written as a real number (:data:`REAL_TOLERANCE`)."""
     z = complex(z)

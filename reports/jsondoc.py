@@ -1,4 +1,4 @@
-"""JSON documents of ``flapstab trim --json`` and ``flapstab analyze --json`` (docs/interfaces.md)."""
+"""JSON documents of ``flapstab trim --json`` and ``flapstab analyze --json`` (docs/commands-and-documents.md)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from derivatives.trim import TrimResult
 from stability.analysis import StabilityResult
 from stability.modes import Mode
 
-from .documents import ANALYSIS_FORMAT, TRIM_FAILURE_FORMAT, TRIM_FORMAT, complex_pair
+from .documents import ANALYSIS_FORMAT, TRIM_FAILURE_FORMAT, TRIM_FORMAT, complex_pair, finite_or_none
 
 
 def _deg_or_hz(control: str, value: float) -> float:
@@ -119,20 +119,15 @@ def mode_doc(m: Mode) -> dict:
     # how far round-off can be trusted for this root (stability/modes.py: kappa eps ||A|| bounds)
     d["multiplicity"] = m.multiplicity
     d["defective"] = m.defective
-    d["condition_number"] = _finite_or_none(m.condition_number)
-    d["error_bound"] = _finite_or_none(m.error_bound)
+    d["condition_number"] = finite_or_none(m.condition_number)
+    d["error_bound"] = finite_or_none(m.error_bound)
     return d
-
-
-def _finite_or_none(x):
-    """``x`` as a float, or None where it is not finite (JSON has no infinity)."""
-    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def eigenproblem_doc(modal) -> dict:
     """Whether the eigenvalues can be trusted: the norm of A, defective roots and the verdict."""
     c = modal.conditioning or {}
-    return {"matrix_norm": _finite_or_none(c.get("matrix_norm")), "defective": bool(c.get("defective", False)),
+    return {"matrix_norm": finite_or_none(c.get("matrix_norm")), "defective": bool(c.get("defective", False)),
             "trustworthy": bool(c.get("trustworthy", True)), "method": c.get("method", "")}
 
 
@@ -158,7 +153,7 @@ def derived_warnings(r: StabilityResult) -> list[str]:
 
 
 def analysis_document(r: StabilityResult, warnings: list | None = None) -> dict:
-    """``flapstab analyze --json`` (docs/interfaces.md), plus ``cost``, ``conventions`` and ``warnings``.
+    """``flapstab analyze --json`` (docs/commands-and-documents.md), plus ``cost``, ``conventions`` and ``warnings``.
 
     Parameters
     ----------

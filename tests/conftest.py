@@ -47,6 +47,17 @@ BEE = textwrap.dedent(
 )
 
 
+# Fourier kinematics in place of the bee's parametric ones (Sympetrum-like series of 000's fit form;
+# values chosen for the tests): append to ``BEE.split("[wings.kinematics]")[0]``.
+FOURIER_KINEMATICS = """
+[wings.kinematics]
+frequency = 155
+stroke_plane_angle = 6
+[wings.kinematics.fourier]
+positional = { mean = -3.0, harmonics = [[-43.0, 0.0]] }
+pitch = { mean = 98.0, harmonics = [[-77.0, -49.0], [-3.0, 67.0]] }
+"""
+
 # A derivative table with values chosen for the tests (not a published case): used by the table and
 # report tests, which check its eigenvalues against a matrix built by hand.
 DERIVATIVE_TABLE = textwrap.dedent(

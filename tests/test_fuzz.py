@@ -29,17 +29,10 @@ from hypothesis import strategies as st
 
 from reports.cli import main
 
-from conftest import BEE, DERIVATIVE_TABLE
+from conftest import BEE, DERIVATIVE_TABLE, FOURIER_KINEMATICS
 
-FOURIER_BEE = BEE.split("[wings.kinematics]")[0] + """
-[wings.kinematics]
-frequency = 155
-stroke_plane_angle = 6
-[wings.kinematics.fourier]
-positional = { mean = -3.0, harmonics = [[-43.0, 0.0]] }
-pitch = { mean = 98.0, harmonics = [[-77.0, -49.0], [-3.0, 67.0]] }
-deviation = { mean = 0.0, cos = [0.0, 5.0] }
-"""
+FOURIER_BEE = (BEE.split("[wings.kinematics]")[0] + FOURIER_KINEMATICS
+               + "deviation = { mean = 0.0, cos = [0.0, 5.0] }\n")
 
 # Odd but syntactically valid values, including the extremes of the physical scales (frequency =
 # 1e300, length = 1e-300, the smallest subnormal, the largest double): the trim's scale and force-level

@@ -11,7 +11,7 @@ import argparse
 import json
 import math
 
-from ..documents import CONTROL_FORMAT, complex_pair, complex_text
+from ..documents import CONTROL_FORMAT, complex_pair, complex_text, finite_or_none
 
 NAME = "control"
 _STATES = ("u+", "w+", "q+", "theta")
@@ -61,7 +61,7 @@ def _matrix(M) -> list:
 def _ctrb_doc(c: dict) -> dict:
     return {"rank": c["rank"], "states": c["states"], "controllable": c["controllable"],
             "singular_values": [float(x) for x in c["singular_values"]],
-            "condition": c["condition"] if math.isfinite(c["condition"]) else None}
+            "condition": finite_or_none(c["condition"])}
 
 
 def control_document(result, ca) -> dict:

@@ -9,11 +9,10 @@ Routh-Hurwitz conditions and approximate hover factors (``stability.sensitivity`
 from __future__ import annotations
 
 import json
-import math
 
 from derivatives.estimator import NAMES
 
-from ..documents import SENSITIVITY_FORMAT, complex_pair, complex_text
+from ..documents import SENSITIVITY_FORMAT, complex_pair, complex_text, finite_or_none
 
 NAME = "sensitivity"
 
@@ -59,7 +58,7 @@ def sensitivity_document(result, sa) -> dict:
         sens.append({
             "mode": ms.mode,
             "eigenvalue": complex_pair(ms.eigenvalue),
-            "condition": ms.condition if math.isfinite(ms.condition) else None,
+            "condition": finite_or_none(ms.condition),
             "d_lambda_d_derivative": {k: complex_pair(v) for k, v in ms.d_lambda.items()},
             "relative": {k: complex_pair(v) for k, v in ms.relative.items()},
             "knockout_change": {k: complex_pair(v) for k, v in ms.knockout_change.items()},

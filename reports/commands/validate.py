@@ -4,7 +4,6 @@ source papers."""
 from __future__ import annotations
 
 import json
-import math
 import sys
 
 NAME = "validate"
@@ -72,22 +71,12 @@ def table(results) -> str:
     return "\n".join(lines + ["", "Notes"] + notes) + "\n"
 
 
-def _finite(x):
-    """``x`` with every non-finite float (NaN, infinity) replaced by None, recursively: JSON has no NaN."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    return x
-
-
 def run(args) -> int:
     from models.errors import ModelFileError
     from stability.validation import VALIDATION_FORMAT, run_validation
 
     from ..cli import EXIT_FAILED, EXIT_OK
+    from ..documents import json_ready
 
     # the output paths (--output, --html) were checked by reports.cli before this runs
     progress = None
@@ -101,7 +90,7 @@ def run(args) -> int:
         for w in r.warnings:
             print(f"flapstab: warning: {r.id}: {w}", file=sys.stderr)
     if args.json:
-        out = json.dumps(_finite({"format": VALIDATION_FORMAT, "summary": summary(results),
+        out = json.dumps(json_ready({"format": VALIDATION_FORMAT, "summary": summary(results),
                                   "cases": [r.as_dict() for r in results]}), indent=2, allow_nan=False) + "\n"
     else:
         out = table(results)

@@ -12,16 +12,11 @@ import pytest
 from models import ModelFileError, load_model
 from models.loader import MAX_FILE_BYTES
 from reports.cli import main
+
+from conftest import FOURIER_KINEMATICS
 from stability.tables import load_derivative_table
 
-SYMPETRUM_FOURIER = """
-[wings.kinematics]
-frequency = 155
-stroke_plane_angle = 6
-[wings.kinematics.fourier]
-positional = { mean = -3.0, harmonics = [[-43.0, 0.0]] }
-pitch = { mean = 98.0, harmonics = [[-77.0, -49.0], [-3.0, 67.0]] }
-"""
+SYMPETRUM_FOURIER = FOURIER_KINEMATICS
 
 
 def _error(path) -> ModelFileError:

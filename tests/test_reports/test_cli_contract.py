@@ -19,6 +19,8 @@ import pytest
 from reports import cli
 from reports.cli import main
 
+from conftest import DERIVATIVE_TABLE
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -168,26 +170,9 @@ def test_plain_keeps_other_text():
         "1.5 and -2, npx.float64(3) np.array([1])"
 
 
-FAST_MODE_TABLE = """
-format = "flapstab-derivatives/1"
-name = "table with a fast pitch mode"
-source = "values chosen for the test: strong pitch damping makes one root fast against the wingbeat"
-[reference]
-m_plus = 10.98
-Iy_plus = 4.18
-g_plus = 0.1315
-wingbeat_frequency = 36.0
-[derivatives]
-X_u = -1.2
-X_w = 0.05
-X_q = -0.1
-Z_u = -0.03
-Z_w = -1.1
-Z_q = 0.02
-M_u = 1.9
-M_w = -0.2
-M_q = -40.0
-"""
+# the shared test table with strong pitch damping, so that one root is fast against the wingbeat
+FAST_MODE_TABLE = (DERIVATIVE_TABLE.replace('name = "test table"', 'name = "table with a fast pitch mode"')
+                   .replace("M_q = -0.9", "M_q = -40.0"))
 
 
 def test_a_warning_in_the_text_report_reaches_stderr_and_the_json(write_model, capsys):
